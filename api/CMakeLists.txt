@@ -1,0 +1,15 @@
+# JSON <-> engine translation (the only code that includes <jansson.h>), the gm_status ->
+# HTTP table, and the OpenAPI document.
+file(GLOB GM_API_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
+if(GM_API_SOURCES)
+  add_library(geomask_api STATIC ${GM_API_SOURCES})
+else()
+  add_library(geomask_api INTERFACE)
+endif()
+target_include_directories(geomask_api INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+if(GM_API_SOURCES)
+  target_include_directories(geomask_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(geomask_api PUBLIC geomask_engine PkgConfig::JANSSON)
+else()
+  target_link_libraries(geomask_api INTERFACE geomask_engine PkgConfig::JANSSON)
+endif()

@@ -1,0 +1,43 @@
+#include "util.h"
+
+#include <stdio.h>
+#include <sys/resource.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <geomask/geomask.h>
+
+void bench_header(const char *name, int argc, char **argv)
+{
+    gm_system_info si;
+    gm_system_info_get(&si);
+    printf("# %s — geomask %s; BLAS: %s (%d threads, %s); CHOLMOD %s; %d cpus\n", name,
+           si.version, si.blas, si.blas_threads, si.blas_library, si.cholmod, si.cpus);
+    printf("# command:");
+    for (int i = 0; i < argc; i++)
+        printf(" %s", argv[i]);
+    printf("\n");
+}
+
+double bench_peak_rss_mib(void)
+{
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return (double)ru.ru_maxrss / 1024.0;
+}
+
+double bench_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+const char *bench_shared(const char *rel)
+{
+    static char buf[4][1024];
+    static int slot;
+    char *p = buf[slot++ & 3];
+    snprintf(p, sizeof buf[0], "%s/%s", GM_SHARED_DATA_DIR, rel);
+    return access(p, R_OK) == 0 ? p : NULL;
+}

@@ -1,0 +1,16 @@
+/* Shared helpers of the benchmark programs: a header with the machine, peak RSS, timing. */
+#ifndef GM_BENCH_UTIL_H
+#define GM_BENCH_UTIL_H
+
+#include <stddef.h>
+
+/* Print "# geomask <version>, BLAS ..., CHOLMOD ..., N cpus" and the command line. */
+void bench_header(const char *name, int argc, char **argv);
+/* Peak resident set size of this process so far, in MiB. */
+double bench_peak_rss_mib(void);
+/* Monotonic seconds. */
+double bench_now(void);
+/* Path under ../shared/data or NULL when absent. */
+const char *bench_shared(const char *rel);
+
+#endif

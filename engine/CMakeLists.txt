@@ -1,0 +1,12 @@
+# libgeomask: pure computation. Inputs are bytes and structs, outputs go to caller buffers or
+# sinks. No sockets, no SQL, no JSON, no files of its own.
+file(GLOB GM_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
+add_library(geomask_engine STATIC ${GM_ENGINE_SOURCES})
+target_include_directories(geomask_engine
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CHOLMOD_INCLUDE_DIR})
+target_compile_definitions(geomask_engine PRIVATE GM_VERSION="${PROJECT_VERSION}")
+target_compile_options(geomask_engine PRIVATE -Wdouble-promotion)
+target_link_libraries(geomask_engine
+  PUBLIC PkgConfig::OPENBLAS ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY}
+         PkgConfig::PNG PkgConfig::JPEG Threads::Threads ${CMAKE_DL_LIBS} ${MATH_LIBRARY})

@@ -1,0 +1,127 @@
+/*
+ * Geodesic distances on a triangulated surface (SPEC section 2, step 2): a polygon mesh
+ * (triangulated internally) or the W × H grid of 3D node positions from a deformation
+ * (two triangles per cell). k sources in, k distance fields out (one float per vertex or
+ * node per source); points not reachable from a source get +INFINITY, never 0.
+ *
+ * Methods (parameter `geodesics` of SPEC section 1):
+ *   heat  the heat method (Crane, Weischedel & Wardetzky 2013): cotan Laplacian and lumped
+ *         mass, factorizations made once per surface and reused for every source (two
+ *         solves per source, all sources of a call solved together);
+ *   fmm   fast marching on the triangulation with unfolding of obtuse triangles, one front
+ *         per source, sources spread over the available cores.
+ *
+ * A gm_geosurface holds the per-surface state (triangulation, operators, factorizations)
+ * and may be kept and reused across jobs: preparing it is the expensive part. After
+ * gm_geosurface_prepare, gm_geodesics_compute only reads it, so several threads may compute
+ * on one surface at once.
+ */
+#ifndef GM_GEODESICS_H
+#define GM_GEODESICS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mesh.h"
+#include "progress.h"
+#include "sink.h"
+#include "status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum gm_geodesic_method {
+    GM_GEODESICS_HEAT = 0,
+    GM_GEODESICS_FMM = 1
+} gm_geodesic_method;
+
+/* "heat" / "fmm". */
+const char *gm_geodesic_method_name(gm_geodesic_method m);
+/* Parse a name; returns 0 on success, -1 for an unknown name. */
+int gm_geodesic_method_parse(const char *name, gm_geodesic_method *out);
+
+/* Parameters; zero-initialised means the defaults. They are part of a cached field's key. */
+typedef struct gm_geodesic_params {
+    gm_geodesic_method method;
+    double heat_time;   /* heat method: t = heat_time · h², h = mean edge length; 0 = the
+                           default of the surface kind (the implementation documents it) */
+    int threads;        /* worker threads for a call; 0 = online cores */
+} gm_geodesic_params;
+
+typedef struct gm_geosurface gm_geosurface;
+
+/* A surface over a mesh's triangulation (the mesh is copied from; it need not outlive). */
+gm_status gm_geosurface_from_mesh(const gm_mesh *mesh, const gm_geodesic_params *params,
+                                  gm_geosurface **out, gm_error *err);
+
+/* A surface over a width × height grid of node positions (3 doubles per node, node
+ * j·width + i; copied), two triangles per cell. */
+gm_status gm_geosurface_from_grid(int64_t width, int64_t height, const double *xyz,
+                                  const gm_geodesic_params *params, gm_geosurface **out,
+                                  gm_error *err);
+
+void gm_geosurface_free(gm_geosurface *s);
+
+/* Vertices (mesh) or nodes (grid): the length of one distance field. */
+size_t gm_geosurface_point_count(const gm_geosurface *s);
+/* Bytes held (for caches bounded in bytes). */
+size_t gm_geosurface_bytes(const gm_geosurface *s);
+
+/* Do the per-surface precomputation now (factorizations for heat; little for fmm). Called
+ * implicitly by the first gm_geodesics_compute otherwise. Reports on `stage`. */
+gm_status gm_geosurface_prepare(gm_geosurface *s, gm_stage stage, const gm_progress *progress,
+                                gm_error *err);
+
+/* A source: a vertex (mesh surfaces) or a pixel position (grid surfaces; fractional, SPEC
+ * section 1 pixel coordinates, the distance is measured from that point of the surface). */
+typedef struct gm_geosource {
+    int64_t vertex; /* mesh surfaces */
+    double x, y;    /* grid surfaces */
+} gm_geosource;
+
+/*
+ * Distances from each of `k` sources to every point: out[s · n + p] for source s and point
+ * p (n = gm_geosurface_point_count). GM_E_INVALID_ARG for a source out of range (element =
+ * source index), GM_E_CANCELED, GM_E_NOMEM, GM_E_SOLVER.
+ */
+gm_status gm_geodesics_compute(gm_geosurface *s, const gm_geosource *sources, size_t k,
+                               float *out, gm_stage stage, const gm_progress *progress,
+                               gm_error *err);
+
+/* ---- serialized distance fields (the service's per-mesh cache) ---- */
+
+/* The header of a serialized field. Files are: this header's fixed-size little-endian
+ * encoding, then `count` float32 little-endian values. */
+typedef struct gm_geofield_header {
+    uint8_t mesh_digest[32];  /* gm_mesh_digest of the mesh */
+    gm_geodesic_params params;/* method and parameters (threads ignored) */
+    int64_t source_vertex;
+    uint64_t count;           /* values that follow (the mesh's vertex count) */
+} gm_geofield_header;
+
+/* Encoded header size in bytes. */
+size_t gm_geofield_header_size(void);
+
+/* Write header + field through a sink. */
+gm_status gm_geofield_write(const gm_geofield_header *h, const float *field, const gm_sink *sink,
+                            gm_error *err);
+
+/*
+ * Decode a serialized field. `expect` gives the digest, params, source and count the
+ * caller needs; a file that does not match any of them (or is truncated, or has a bad
+ * magic/version) is GM_E_PARSE, so a stale or foreign file is never used. On GM_OK the
+ * `count` values are copied to `field`.
+ */
+gm_status gm_geofield_read(const void *data, size_t size, const gm_geofield_header *expect,
+                           float *field, gm_error *err);
+
+/* A stable cache key "<digest hex>-<method>-<params hash>-<vertex>" (NUL-terminated) in
+ * key[128], naming a field file. */
+void gm_geofield_key(const gm_geofield_header *h, char key[128]);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,139 @@
+/*
+ * Polygon meshes: parsing (OBJ, PLY, OFF; detected by content), the polygons as read, an
+ * internal triangulation for the algorithms that need triangles, and a topology summary
+ * (SPEC section 1).
+ *
+ * A gm_mesh is immutable once made, so one mesh may be read by several threads at once.
+ * Vertex indices are 0-based in file order (the order constraint files refer to).
+ */
+#ifndef GM_MESH_H
+#define GM_MESH_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct gm_mesh gm_mesh;
+
+typedef enum gm_mesh_format {
+    GM_MESH_FORMAT_UNKNOWN = 0,
+    GM_MESH_FORMAT_OBJ,
+    GM_MESH_FORMAT_PLY_ASCII,
+    GM_MESH_FORMAT_PLY_BINARY_LE,
+    GM_MESH_FORMAT_PLY_BINARY_BE,
+    GM_MESH_FORMAT_OFF,
+    GM_MESH_FORMAT_MEMORY /* made by gm_mesh_create */
+} gm_mesh_format;
+
+/* "obj", "ply_ascii", "ply_binary_little_endian", "ply_binary_big_endian", "off", "memory". */
+const char *gm_mesh_format_name(gm_mesh_format format);
+
+/* Limits checked while parsing; a zero field takes the default in brackets. */
+typedef struct gm_mesh_limits {
+    size_t max_bytes;      /* input size [512 MiB] */
+    int64_t max_vertices;  /* [20,000,000] */
+    int64_t max_faces;     /* [40,000,000] */
+    int max_face_degree;   /* corners of one polygon [1024] */
+} gm_mesh_limits;
+
+/*
+ * Parse a mesh from memory. The format is detected from the content (PLY by its "ply"
+ * magic, OFF by its "OFF"/"COFF"/"NOFF"/... header or a leading count line, OBJ otherwise
+ * when it holds "v"/"f" records).
+ *   data, size  the file's bytes (borrowed for the call)
+ *   limits      NULL for the defaults
+ *   out         receives the mesh on GM_OK (caller frees with gm_mesh_free), NULL otherwise
+ *   err         may be NULL; on failure its message names the line (text formats) or the
+ *               element index (binary PLY) and what is wrong
+ * Returns GM_OK; GM_E_PARSE (malformed: bad token, NaN/Inf coordinate, index out of range,
+ * face with < 3 distinct vertices, truncated file, counts that do not fit the file size,
+ * no faces at all); GM_E_LIMIT; GM_E_UNSUPPORTED (well-formed but not a mesh we read, e.g.
+ * a PLY without a face or tristrips element); GM_E_NOMEM.
+ * Faces with repeated corners (e.g. 1 2 2 3) keep their distinct corners in order.
+ */
+gm_status gm_mesh_parse(const void *data, size_t size, const gm_mesh_limits *limits,
+                        gm_mesh **out, gm_error *err);
+
+/*
+ * Make a mesh from arrays (tests, generated examples).
+ *   positions     3 × n_vertices doubles (x y z per vertex)
+ *   face_offsets  n_faces + 1 entries: face f has corners face_indices[offsets[f] ..
+ *                 offsets[f+1]-1]; offsets[0] == 0
+ * Same validation and errors as gm_mesh_parse (element = face index).
+ */
+gm_status gm_mesh_create(const double *positions, size_t n_vertices, const uint32_t *face_offsets,
+                         const uint32_t *face_indices, size_t n_faces, gm_mesh **out,
+                         gm_error *err);
+
+void gm_mesh_free(gm_mesh *mesh);
+
+gm_mesh_format gm_mesh_source_format(const gm_mesh *mesh);
+
+size_t gm_mesh_vertex_count(const gm_mesh *mesh);
+/* 3 doubles per vertex. */
+const double *gm_mesh_positions(const gm_mesh *mesh);
+
+/* Polygons as read: face f is face_indices()[face_offsets()[f] .. face_offsets()[f+1]-1]. */
+size_t gm_mesh_face_count(const gm_mesh *mesh);
+const uint32_t *gm_mesh_face_offsets(const gm_mesh *mesh);
+const uint32_t *gm_mesh_face_indices(const gm_mesh *mesh);
+
+/*
+ * The internal triangulation: 3 vertex indices per triangle, consistently oriented with
+ * its polygon. Triangles keep the polygon's orientation; quads are split along their
+ * shorter diagonal, larger polygons by ear clipping in the polygon's best-fit plane (a fan
+ * would make needles on non-convex faces). Deterministic: the same polygon always gives
+ * the same triangles.
+ */
+size_t gm_mesh_triangle_count(const gm_mesh *mesh);
+const uint32_t *gm_mesh_triangles(const gm_mesh *mesh);
+/* For each triangle, the polygon it came from. */
+const uint32_t *gm_mesh_triangle_faces(const gm_mesh *mesh);
+
+/* SHA-256 of the bytes given to gm_mesh_parse (of a canonical encoding for gm_mesh_create). */
+const uint8_t *gm_mesh_digest(const gm_mesh *mesh);
+
+/* Nonzero when vertex v is a corner of at least one face. */
+int gm_mesh_vertex_in_face(const gm_mesh *mesh, size_t v);
+
+#define GM_MESH_DEGREE_BINS 16
+
+typedef struct gm_mesh_summary {
+    int64_t vertices;
+    int64_t faces;
+    int64_t triangles;       /* of the internal triangulation */
+    int64_t edges;           /* unique undirected polygon edges */
+    /* faces_by_degree[d] = faces with d corners, for 3 <= d < GM_MESH_DEGREE_BINS;
+     * faces_by_degree[0] counts the faces with GM_MESH_DEGREE_BINS or more corners. */
+    int64_t faces_by_degree[GM_MESH_DEGREE_BINS];
+    int64_t max_face_degree;
+    int64_t boundary_edges;  /* edges used by exactly one face */
+    int64_t boundary_loops;  /* closed chains of boundary edges */
+    int64_t components;      /* connected components of the faces (unreferenced vertices
+                                are not components) */
+    int64_t euler;           /* χ = V − E + F over referenced vertices */
+    int64_t genus;           /* Σ over components (2 − χ_c − b_c) / 2; meaningful when
+                                manifold and orientable */
+    int64_t non_manifold_edges;    /* edges used by more than two faces */
+    int64_t non_manifold_vertices; /* vertices whose faces form more than one fan */
+    int64_t inconsistent_edges;    /* interior edges used twice in the same direction */
+    int64_t unreferenced_vertices;
+    int64_t degenerate_faces;      /* zero area (relative to the mesh scale) */
+    double bbox_min[3], bbox_max[3]; /* over referenced vertices */
+    double diagonal;               /* bounding-box diagonal ("diag" of SPEC section 3) */
+    double mean_edge_length;
+} gm_mesh_summary;
+
+/* Compute the summary (O(V + F) time, temporary memory). GM_E_NOMEM possible. */
+gm_status gm_mesh_summarize(const gm_mesh *mesh, gm_mesh_summary *out, gm_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

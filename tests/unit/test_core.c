@@ -1,0 +1,116 @@
+/* Status names, error buffers, progress ticking, the membuf sink, allocator hooks. */
+#include <geomask/geomask.h>
+
+#include "harness.h"
+#include "internal.h"
+
+static void test_status_names_cover_every_value(void)
+{
+    for (int s = 0; s < GM_STATUS_COUNT; s++) {
+        CHECK(strcmp(gm_status_name((gm_status)s), "unknown") != 0);
+        CHECK(strcmp(gm_status_str((gm_status)s), "unknown status") != 0);
+    }
+    CHECK_STR_EQ(gm_status_name(GM_OK), "ok");
+    CHECK_STR_EQ(gm_status_name(GM_E_PARSE), "parse");
+    CHECK_STR_EQ(gm_status_name((gm_status)GM_STATUS_COUNT), "unknown");
+}
+
+static void test_error_helpers_fill_line_and_element(void)
+{
+    gm_error e;
+    gm_error_clear(&e);
+    CHECK_EQ_INT(e.element, -1);
+    CHECK_EQ_INT(gmi_error_line(&e, GM_E_PARSE, 12, "bad %s", "token"), GM_E_PARSE);
+    CHECK_STR_EQ(e.msg, "bad token");
+    CHECK_EQ_INT(e.line, 12);
+    CHECK_EQ_INT(gmi_error_element(&e, GM_E_LIMIT, 3, "too big"), GM_E_LIMIT);
+    CHECK_EQ_INT(e.element, 3);
+    CHECK_EQ_INT(e.line, 0);
+    CHECK_EQ_INT(gmi_error(NULL, GM_E_SOLVER, "no buffer"), GM_E_SOLVER);
+}
+
+static void test_stage_names(void)
+{
+    CHECK_STR_EQ(gm_stage_name(GM_STAGE_LOAD), "load");
+    CHECK_STR_EQ(gm_stage_name(GM_STAGE_GEODESICS_IMAGE), "geodesics_image");
+    CHECK_STR_EQ(gm_stage_name(GM_STAGE_WRITE), "write");
+    CHECK_STR_EQ(gm_stage_name(GM_STAGE_COUNT), "unknown");
+}
+
+typedef struct tick_log {
+    int calls;
+    double last;
+} tick_log;
+
+static void on_tick(void *user, gm_stage stage, double f)
+{
+    tick_log *l = user;
+    l->calls++;
+    l->last = f;
+    (void)stage;
+}
+
+static void test_ticker_rate_limits_and_cancels(void)
+{
+    atomic_int cancel = 0;
+    tick_log log = {0, 0};
+    gm_progress p = {on_tick, &log, &cancel};
+    gmi_ticker t;
+    gmi_ticker_init(&t, &p, GM_STAGE_MATCHING);
+    for (int i = 0; i <= 10000; i++)
+        CHECK_EQ_INT(gmi_tick(&t, i / 10000.0), GM_OK);
+    /* one report per 1 %, plus possibly a few time-based ones */
+    CHECK(log.calls >= 100 && log.calls <= 110);
+    CHECK_NEAR(log.last, 1.0, 0.011);
+    atomic_store(&cancel, 1);
+    CHECK_EQ_INT(gmi_tick(&t, 0.5), GM_E_CANCELED);
+    CHECK(gmi_canceled(&p));
+    gmi_ticker_init(&t, NULL, GM_STAGE_LOAD);
+    CHECK_EQ_INT(gmi_tick(&t, 0.5), GM_OK);
+}
+
+static void test_membuf_grows(void)
+{
+    gm_membuf b = {0};
+    gm_sink s = gm_membuf_sink(&b);
+    char chunk[1000];
+    memset(chunk, 'x', sizeof chunk);
+    for (int i = 0; i < 100; i++)
+        CHECK_EQ_INT(s.write(s.user, chunk, sizeof chunk), 0);
+    CHECK_EQ_INT(b.size, 100000);
+    CHECK(b.data[99999] == 'x');
+    gm_membuf_free(&b);
+    CHECK(b.data == NULL && b.size == 0);
+}
+
+static gm_status membuf_body(void *ctx)
+{
+    (void)ctx;
+    gm_membuf b = {0};
+    char chunk[5000] = {0};
+    gm_status st = GM_OK;
+    for (int i = 0; i < 20 && st == GM_OK; i++)
+        st = gm_membuf_append(&b, chunk, sizeof chunk);
+    gm_membuf_free(&b);
+    return st;
+}
+
+static void test_fault_loop_on_membuf(void)
+{
+    long calls = gmt_fault_loop(membuf_body, NULL, GM_OK);
+    CHECK(calls >= 2);
+}
+
+static void test_system_info_reports_openblas(void)
+{
+    gm_system_info si;
+    gm_system_info_get(&si);
+    CHECK(si.cpus >= 1);
+    CHECK(si.cholmod[0] != 0);
+    CHECK_MSG(si.blas_is_openblas, "dgemm_ comes from %s (%s)", si.blas_library, si.blas);
+}
+
+GMT_MAIN(GMT_CASE(test_status_names_cover_every_value),
+         GMT_CASE(test_error_helpers_fill_line_and_element), GMT_CASE(test_stage_names),
+         GMT_CASE(test_ticker_rate_limits_and_cancels), GMT_CASE(test_membuf_grows),
+         GMT_CASE(test_fault_loop_on_membuf), GMT_CASE(test_system_info_reports_openblas))

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Install the Debian packages geomask needs, if any is missing (as root: apt-get install -y;
+# otherwise print the command to run). Sourced or run by tools/test.sh and tools/demo.sh.
+set -euo pipefail
+
+GM_PACKAGES=(
+  gcc make cmake pkg-config
+  libsuitesparse-dev   # CHOLMOD (supernodal, modify)
+  libopenblas-dev      # optimised BLAS: the reference BLAS factors 5x slower
+  libpng-dev libjpeg62-turbo-dev
+  libjansson-dev libmicrohttpd-dev libsqlite3-dev
+  libcurl4-openssl-dev # integration tests drive geomaskd with libcurl
+  curl                 # the demo talks to geomaskd with curl
+)
+
+missing=()
+for p in "${GM_PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "deps: installing ${missing[*]}" >&2
+  if [ "$(id -u)" = 0 ]; then
+    export DEBIAN_FRONTEND=noninteractive
+    if ! apt-get install -y --no-install-recommends "${missing[@]}" >/tmp/geomask-apt.log 2>&1; then
+      apt-get update >>/tmp/geomask-apt.log 2>&1
+      apt-get install -y --no-install-recommends "${missing[@]}" >>/tmp/geomask-apt.log 2>&1 || {
+        echo "deps: apt-get failed; see /tmp/geomask-apt.log" >&2
+        tail -20 /tmp/geomask-apt.log >&2
+        exit 1
+      }
+    fi
+  else
+    echo "deps: missing packages; run: sudo apt-get install -y ${missing[*]}" >&2
+    exit 1
+  fi
+fi
