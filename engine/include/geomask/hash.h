@@ -15,16 +15,16 @@ extern "C" {
 
 #define GM_SHA256_SIZE 32
 
-typedef struct gm_sha256 {
+typedef struct gm_sha256_ctx {
     uint32_t state[8];
     uint64_t length;     /* bytes hashed so far */
     uint8_t block[64];
     size_t used;         /* bytes in block */
-} gm_sha256;
+} gm_sha256_ctx;
 
-void gm_sha256_init(gm_sha256 *h);
-void gm_sha256_update(gm_sha256 *h, const void *data, size_t size);
-void gm_sha256_final(gm_sha256 *h, uint8_t digest[GM_SHA256_SIZE]);
+void gm_sha256_init(gm_sha256_ctx *h);
+void gm_sha256_update(gm_sha256_ctx *h, const void *data, size_t size);
+void gm_sha256_final(gm_sha256_ctx *h, uint8_t digest[GM_SHA256_SIZE]);
 /* One-shot. */
 void gm_sha256(const void *data, size_t size, uint8_t digest[GM_SHA256_SIZE]);
 /* 64 lowercase hex digits + NUL into hex[65]. */
