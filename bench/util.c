@@ -11,8 +11,8 @@ void bench_header(const char *name, int argc, char **argv)
 {
     gm_system_info si;
     gm_system_info_get(&si);
-    printf("# %s — geomask %s; BLAS: %s (%d threads, %s); CHOLMOD %s; %d cpus\n", name,
-           si.version, si.blas, si.blas_threads, si.blas_library, si.cholmod, si.cpus);
+    printf("# %s — geomask %s; BLAS: %s (%d threads, %s); CHOLMOD %s; %d cpus\n", name, si.version,
+           si.blas, si.blas_threads, si.blas_library, si.cholmod, si.cpus);
     printf("# command:");
     for (int i = 0; i < argc; i++)
         printf(" %s", argv[i]);

@@ -1,9 +1,43 @@
-/* `geomask run` (placeholder until its module lands). */
+/* `geomask run`: the whole method, every artifact of SPEC section 4. */
+#include <stdio.h>
+
 #include "cli.h"
+#include "job.h"
+
+static const char usage[] =
+    "usage: geomask run --mesh M --image I --constraints C.json --out DIR [options]\n"
+    "\n"
+    "Deforms the image onto the mesh and writes DIR/surface.ply, initial.ply, textured.obj,\n"
+    "textured.mtl, texture.png, textured.ply and report.json.\n"
+    "\n"
+    "options (SPEC section 1 parameters):\n"
+    "  --smoothness thin_plate|paper  smoothness rows of both deformations [thin_plate]\n"
+    "  --omega W          weight of the user constraints in the final deformation [1]\n"
+    "  --sigma W          weight of the matched vertices; 0 keeps the initial surface [1]\n"
+    "  --threshold T      TH = T x bounding-box diagonal x k [0.01]\n"
+    "  --mismatch-ratio LO,HI  window of constraint-pair distance ratios [0.8,1.25]\n"
+    "  --geodesics heat|fmm    distance method on both surfaces [heat]\n"
+    "  --heat-time F      heat method time step factor (t = F h^2; 0 = automatic) [0]\n"
+    "  --image-step N     measure image geodesics on every N-th grid node and interpolate\n"
+    "                     (0 = automatic: about 256x256 nodes) [0]\n"
+    "  --no-subpixel      integer pixel matches\n"
+    "  --keep-outliers    keep constraints that disagree with most others (default: drop\n"
+    "                     and report them; see report.json \"outlier_constraints\")\n"
+    "  --uv-fill harmonic|none  texture coordinates of unmatched vertices [harmonic]\n"
+    "  --threads N        threads of the parallel stages (0 = all cores) [0]\n"
+    "  --preview FILE.png a picture of the textured mesh and of the deformed image\n"
+    "  --quiet            no summary line\n"
+    "\n"
+    "exit codes: 0 ok, 1 processing failed, 2 usage, 3 invalid input, 4 over a limit,\n"
+    "5 canceled\n";
 
 int cmd_run(int argc, char **argv)
 {
-    (void)argc;
-    (void)argv;
-    return cli_usage_error("run: not built yet");
+    cli_job j;
+    int rc = cli_job_options(&j, argc, argv, 1, usage);
+    if (rc)
+        return rc < 0 ? CLI_EXIT_OK : rc;
+    rc = cli_job_run(&j, 0);
+    cli_job_free(&j);
+    return rc;
 }

@@ -34,7 +34,7 @@ int cli_fail(const char *what, gm_status st, const gm_error *err)
     fprintf(stderr, "geomask: %s: %s", what, gm_status_str(st));
     if (err && err->msg[0])
         fprintf(stderr, ": %s", err->msg);
-    if (err && err->line > 0)
+    if (err && err->line > 0 && strncmp(err->msg, "line ", 5) != 0)
         fprintf(stderr, " (line %ld)", err->line);
     fputc('\n', stderr);
     return cli_exit_for(st);

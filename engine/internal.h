@@ -9,6 +9,7 @@
 #ifndef GM_INTERNAL_H
 #define GM_INTERNAL_H
 
+#include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -30,6 +31,9 @@ void gmi_free(void *ptr);
 /* count * size with overflow check; NULL (and no allocation) on overflow. */
 void *gmi_malloc_array(size_t count, size_t size);
 char *gmi_strdup(const char *s);
+/* Ask for transparent huge pages on the page-aligned interior of [p, p + bytes) (a hint;
+ * gmi_malloc & co. already do it for blocks of 4 MiB and more). */
+void gmi_hugepages_hint(void *p, size_t bytes);
 /* Install the current hooks into SuiteSparse_config; called by the solver before use. */
 void gmi_alloc_install_suitesparse(void);
 
@@ -78,6 +82,9 @@ int gmi_canceled(const gm_progress *progress);
 double gmi_now(void);
 
 /* ---- misc ---- */
+/* INFINITY and NAN are float constants; these avoid -Wdouble-promotion noise. */
+#define GMI_INF       ((double)INFINITY)
+#define GMI_NAN       ((double)NAN)
 #define GMI_MIN(a, b) ((a) < (b) ? (a) : (b))
 #define GMI_MAX(a, b) ((a) > (b) ? (a) : (b))
 

@@ -174,8 +174,8 @@ gm_status gmi_mesh_finish(double *positions, size_t n_vertices, uint32_t *face_o
 }
 
 /* A canonical encoding of the arrays, so that equal meshes made in memory share a digest. */
-static void canonical_digest(const double *pos, size_t nv, const uint32_t *off,
-                             const uint32_t *idx, size_t nf, uint8_t *digest)
+static void canonical_digest(const double *pos, size_t nv, const uint32_t *off, const uint32_t *idx,
+                             size_t nf, uint8_t *digest)
 {
     gm_sha256_ctx h;
     gm_sha256_init(&h);
@@ -189,8 +189,7 @@ static void canonical_digest(const double *pos, size_t nv, const uint32_t *off,
 }
 
 gm_status gm_mesh_create(const double *positions, size_t n_vertices, const uint32_t *face_offsets,
-                         const uint32_t *face_indices, size_t n_faces, gm_mesh **out,
-                         gm_error *err)
+                         const uint32_t *face_indices, size_t n_faces, gm_mesh **out, gm_error *err)
 {
     *out = NULL;
     if (!positions || !face_offsets || (!face_indices && n_faces))

@@ -100,8 +100,7 @@ static void ear_clip(const double *pos, const uint32_t *c, uint32_t n, uint32_t 
     put(tris + 3 * t, c[prev[i]], c[i], c[next[i]]);
 }
 
-void gmi_mesh_triangulate_polygon(const double *pos, const uint32_t *c, uint32_t n,
-                                  uint32_t *tris)
+void gmi_mesh_triangulate_polygon(const double *pos, const uint32_t *c, uint32_t n, uint32_t *tris)
 {
     if (n == 3) {
         put(tris, c[0], c[1], c[2]);

@@ -4,8 +4,8 @@
 #include "internal.h"
 
 static const char *const stage_names[GM_STAGE_COUNT] = {
-    "load", "deform_initial", "geodesics_mesh", "geodesics_image",
-    "matching", "deform_final", "uv", "write",
+    "load", "deform_initial", "geodesics_mesh", "geodesics_image", "matching", "deform_final",
+    "uv",   "write",
 };
 
 const char *gm_stage_name(gm_stage stage)

@@ -7,16 +7,18 @@
  * The 64-bit ("_l_") interface is used throughout: factors of large images exceed 2^31
  * entries.
  */
-#include <cholmod.h>
+#include "solver.h"
+
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include <cholmod.h>
+
 #include "internal.h"
-#include "solver.h"
 
 struct gmi_spmat {
-    cholmod_sparse *a; /* stype = 1 (upper), packed, sorted */
+    cholmod_sparse *a; /* stype = 1 (upper) or -1 (gmi_spmat_alloc_lower), packed, sorted */
 };
 
 struct gmi_symbolic {
@@ -153,6 +155,51 @@ done:
     return st;
 }
 
+static gm_status spmat_alloc(int64_t n, int64_t nnz, int stype, gmi_spmat **out, gm_error *err)
+{
+    *out = NULL;
+    if (n < 0 || nnz < 0)
+        return gmi_error(err, GM_E_INVALID_ARG, "negative matrix size");
+    cholmod_common c;
+    start(&c);
+    gmi_spmat *m = gmi_calloc(1, sizeof *m);
+    if (!m) {
+        cholmod_l_finish(&c);
+        return gmi_error_nomem(err, "sparse matrix");
+    }
+    m->a = cholmod_l_allocate_sparse((size_t)n, (size_t)n, nnz ? (size_t)nnz : 1, 1, 1, stype,
+                                     CHOLMOD_REAL, &c);
+    gm_status st = check(&c, err, "matrix allocation");
+    if (st != GM_OK) {
+        cholmod_l_free_sparse(&m->a, &c);
+        gmi_free(m);
+        m = NULL;
+    } else {
+        gmi_hugepages_hint(m->a->i, m->a->nzmax * sizeof(int64_t));
+        gmi_hugepages_hint(m->a->x, m->a->nzmax * sizeof(double));
+    }
+    cholmod_l_finish(&c);
+    *out = m;
+    return st;
+}
+
+gm_status gmi_spmat_alloc(int64_t n, int64_t nnz, gmi_spmat **out, gm_error *err)
+{
+    return spmat_alloc(n, nnz, 1, out, err);
+}
+
+gm_status gmi_spmat_alloc_lower(int64_t n, int64_t nnz, gmi_spmat **out, gm_error *err)
+{
+    return spmat_alloc(n, nnz, -1, out, err);
+}
+
+void gmi_spmat_csc(gmi_spmat *a, int64_t **colptr, int64_t **rowidx, double **values)
+{
+    *colptr = a->a->p;
+    *rowidx = a->a->i;
+    *values = a->a->x;
+}
+
 gm_status gmi_spmat_add(const gmi_spmat *a, double alpha, const gmi_spmat *b, double beta,
                         gmi_spmat **out, gm_error *err)
 {
@@ -215,7 +262,7 @@ void gmi_spmat_mul(const gmi_spmat *a, size_t nrhs, const double *x, double *y)
                 int64_t i = ai[p];
                 if (i == j) {
                     acc += ax[p] * xj;
-                } else if (i < j) { /* upper entry (i, j) stands for (j, i) too */
+                } else if ((i < j) == (a->a->stype > 0)) { /* (i, j) stands for (j, i) too */
                     acc += ax[p] * xr[i];
                     yr[i] += ax[p] * xj;
                 }
@@ -248,10 +295,14 @@ gm_status gmi_symbolic_create(const gmi_spmat *a, const int64_t *perm, gmi_order
     c.supernodal = supernodal ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
     c.nmethods = 1;
     c.postorder = 1;
-    if (perm)
+    if (perm) {
         c.method[0].ordering = CHOLMOD_GIVEN;
-    else
+    } else if (ordering == GMI_ORDER_NATURAL) {
+        c.method[0].ordering = CHOLMOD_NATURAL;
+        c.postorder = 0; /* a postorder would make the factorization permute the matrix */
+    } else {
         c.method[0].ordering = ordering == GMI_ORDER_METIS ? CHOLMOD_METIS : CHOLMOD_AMD;
+    }
     gmi_symbolic *s = gmi_calloc(1, sizeof *s);
     if (!s) {
         cholmod_l_finish(&c);
@@ -289,6 +340,11 @@ void gmi_symbolic_free(gmi_symbolic *s)
     gmi_free(s);
 }
 
+const int64_t *gmi_symbolic_perm(const gmi_symbolic *s)
+{
+    return s->l->Perm;
+}
+
 static size_t factor_bytes(const cholmod_factor *l)
 {
     size_t b = l->n * 4 * sizeof(int64_t); /* Perm, ColCount, and friends */
@@ -324,6 +380,47 @@ gm_status gmi_factor_create(const gmi_symbolic *s, const gmi_spmat *a, gmi_facto
     f->l = cholmod_l_copy_factor(s->l, &c);
     gm_status st = check(&c, err, "factor allocation");
     if (st == GM_OK) {
+        cholmod_l_factorize(a->a, f->l, &c);
+        st = check(&c, err, "numeric factorization");
+        if (st == GM_OK && f->l->minor < f->l->n)
+            st = gmi_error(err, GM_E_SOLVER,
+                           "numeric factorization: matrix not positive definite at column %ld",
+                           (long)f->l->minor);
+    }
+    if (st != GM_OK) {
+        cholmod_l_free_factor(&f->l, &c);
+        gmi_free(f);
+        f = NULL;
+    }
+    cholmod_l_finish(&c);
+    *out = f;
+    return st;
+}
+
+gm_status gmi_factor_create_hugepages(const gmi_symbolic *s, const gmi_spmat *a, gmi_factor **out,
+                                      gm_error *err)
+{
+    *out = NULL;
+    if (s->l->n != a->a->nrow)
+        return gmi_error(err, GM_E_INVALID_ARG, "matrix does not match its analysis");
+    if (!s->l->is_super)
+        return gmi_factor_create(s, a, out, err);
+    cholmod_common c;
+    start(&c);
+    gmi_factor *f = gmi_calloc(1, sizeof *f);
+    if (!f) {
+        cholmod_l_finish(&c);
+        return gmi_error_nomem(err, "factor");
+    }
+    f->l = cholmod_l_copy_factor(s->l, &c);
+    gm_status st = check(&c, err, "factor allocation");
+    if (st == GM_OK) {
+        /* allocate the values here, so that the hint precedes their first touch */
+        cholmod_l_change_factor(CHOLMOD_REAL, 1, 1, 1, 1, f->l, &c);
+        st = check(&c, err, "factor allocation");
+    }
+    if (st == GM_OK) {
+        gmi_hugepages_hint(f->l->x, f->l->xsize * sizeof(double));
         cholmod_l_factorize(a->a, f->l, &c);
         st = check(&c, err, "numeric factorization");
         if (st == GM_OK && f->l->minor < f->l->n)

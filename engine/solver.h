@@ -2,7 +2,8 @@
  * Sparse symmetric positive-definite systems: the only module that includes <cholmod.h>.
  *
  * Three objects, split so that the expensive parts can be kept and shared:
- *   gmi_spmat     a symmetric sparse matrix (upper triangle stored, CSC, 64-bit indices);
+ *   gmi_spmat     a symmetric sparse matrix (upper triangle stored, CSC, 64-bit indices;
+ *                 gmi_spmat_alloc_lower makes a lower-triangle one);
  *   gmi_symbolic  the symbolic analysis (ordering, elimination tree, supernodes) of a
  *                 sparsity pattern: immutable once made, safe to use from several threads
  *                 at once, reusable for every matrix with the same pattern (or a subset);
@@ -26,10 +27,10 @@ typedef struct gmi_factor gmi_factor;
 
 /* A growable triplet list (i, j, value) for building a gmi_spmat. Zero-initialise. */
 typedef struct gmi_triplets {
-    int64_t n;            /* matrix dimension */
-    size_t count, cap;    /* entries used / allocated */
-    int64_t *i, *j;       /* owned */
-    double *v;            /* owned */
+    int64_t n;         /* matrix dimension */
+    size_t count, cap; /* entries used / allocated */
+    int64_t *i, *j;    /* owned */
+    double *v;         /* owned */
 } gmi_triplets;
 
 /* Prepare an empty list for an n × n matrix with room for `cap` entries. */
@@ -42,6 +43,19 @@ void gmi_triplets_free(gmi_triplets *t);
 
 /* Assemble (duplicates summed). The result is symmetric with the upper triangle stored. */
 gm_status gmi_spmat_from_triplets(const gmi_triplets *t, gmi_spmat **out, gm_error *err);
+/*
+ * An n × n symmetric matrix with room for `nnz` upper-triangle entries, for callers that know
+ * the pattern and fill it directly (a stencil assembles faster this way than through
+ * triplets, with no second copy). Fill the arrays from gmi_spmat_csc: column pointers
+ * (n + 1, colptr[n] <= nnz), row indices (sorted, unique, <= the column), values; then the
+ * matrix is usable as any other.
+ */
+gm_status gmi_spmat_alloc(int64_t n, int64_t nnz, gmi_spmat **out, gm_error *err);
+/* The same with the lower triangle stored (row indices >= the column). A lower-triangle
+ * matrix already in elimination order, analysed with GMI_ORDER_NATURAL, is factored
+ * without any copy or permutation of it. */
+gm_status gmi_spmat_alloc_lower(int64_t n, int64_t nnz, gmi_spmat **out, gm_error *err);
+void gmi_spmat_csc(gmi_spmat *a, int64_t **colptr, int64_t **rowidx, double **values);
 /* C = alpha·A + beta·B (same dimension; patterns may differ). */
 gm_status gmi_spmat_add(const gmi_spmat *a, double alpha, const gmi_spmat *b, double beta,
                         gmi_spmat **out, gm_error *err);
@@ -56,14 +70,19 @@ double gmi_spmat_diag(const gmi_spmat *a, int64_t i);
 
 /* Statistics of an analysis, for reports and benchmarks. */
 typedef struct gmi_symbolic_stats {
-    double seconds;  /* wall time of the analysis */
-    double nnz_l;    /* nonzeros of the factor L */
-    double flops;    /* floating-point operations of one numeric factorization */
-    int supernodal;  /* 1 supernodal, 0 simplicial */
+    double seconds; /* wall time of the analysis */
+    double nnz_l;   /* nonzeros of the factor L */
+    double flops;   /* floating-point operations of one numeric factorization */
+    int supernodal; /* 1 supernodal, 0 simplicial */
 } gmi_symbolic_stats;
 
-/* Ordering used when no permutation is given. */
-typedef enum gmi_ordering { GMI_ORDER_AMD = 0, GMI_ORDER_METIS = 1 } gmi_ordering;
+/* Ordering used when no permutation is given. NATURAL: the matrix is already in
+ * elimination order; it is neither permuted nor postordered. */
+typedef enum gmi_ordering {
+    GMI_ORDER_AMD = 0,
+    GMI_ORDER_METIS = 1,
+    GMI_ORDER_NATURAL = 2
+} gmi_ordering;
 
 /*
  * Analyse the pattern of `a`. `perm` (length n, a permutation of 0..n-1: row perm[k] of A
@@ -76,6 +95,9 @@ gm_status gmi_symbolic_create(const gmi_spmat *a, const int64_t *perm, gmi_order
                               int supernodal, gmi_symbolic **out, gmi_symbolic_stats *stats,
                               gm_error *err);
 void gmi_symbolic_free(gmi_symbolic *s);
+/* The analysis' permutation (n entries; row perm[k] of A is row k of the factor), after
+ * CHOLMOD's postorder. */
+const int64_t *gmi_symbolic_perm(const gmi_symbolic *s);
 /* Bytes held by the analysis (for caches bounded in bytes). */
 size_t gmi_symbolic_bytes(const gmi_symbolic *s);
 
@@ -86,6 +108,11 @@ size_t gmi_symbolic_bytes(const gmi_symbolic *s);
  */
 gm_status gmi_factor_create(const gmi_symbolic *s, const gmi_spmat *a, gmi_factor **out,
                             gm_error *err);
+/* gmi_factor_create, asking the kernel to back the factor's values with transparent huge
+ * pages (madvise, a hint): on the VMs we run on, first-touch page faults of a large factor
+ * cost as much as its arithmetic (see bench_deform). Same contract. */
+gm_status gmi_factor_create_hugepages(const gmi_symbolic *s, const gmi_spmat *a, gmi_factor **out,
+                                      gm_error *err);
 /* Refactor in place with new values of the same pattern (weights changed). */
 gm_status gmi_factor_refactor(gmi_factor *f, const gmi_spmat *a, gm_error *err);
 void gmi_factor_free(gmi_factor *f);

@@ -4,11 +4,12 @@
  * alternative may point at the reference BLAS even when OpenBLAS is installed.
  */
 #define _GNU_SOURCE
-#include <cholmod.h>
 #include <dlfcn.h>
 #include <stdio.h>
 #include <string.h>
 #include <unistd.h>
+
+#include <cholmod.h>
 
 #include <geomask/system.h>
 

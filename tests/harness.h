@@ -23,66 +23,66 @@
 #include <geomask/alloc.h>
 #include <geomask/status.h>
 
-static int gmt_failures;      /* failed checks in the current case */
-static int gmt_case_skipped;  /* the current case called GMT_SKIP */
+static int gmt_failures;     /* failed checks in the current case */
+static int gmt_case_skipped; /* the current case called GMT_SKIP */
 
-#define CHECK(cond)                                                                            \
-    do {                                                                                       \
-        if (!(cond)) {                                                                         \
-            fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond);          \
-            gmt_failures++;                                                                    \
-        }                                                                                      \
+#define CHECK(cond)                                                                                \
+    do {                                                                                           \
+        if (!(cond)) {                                                                             \
+            fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond);               \
+            gmt_failures++;                                                                        \
+        }                                                                                          \
     } while (0)
 
-#define CHECK_MSG(cond, ...)                                                                   \
-    do {                                                                                       \
-        if (!(cond)) {                                                                         \
-            fprintf(stderr, "%s:%d: CHECK failed: %s: ", __FILE__, __LINE__, #cond);          \
-            fprintf(stderr, __VA_ARGS__);                                                      \
-            fputc('\n', stderr);                                                               \
-            gmt_failures++;                                                                    \
-        }                                                                                      \
+#define CHECK_MSG(cond, ...)                                                                       \
+    do {                                                                                           \
+        if (!(cond)) {                                                                             \
+            fprintf(stderr, "%s:%d: CHECK failed: %s: ", __FILE__, __LINE__, #cond);               \
+            fprintf(stderr, __VA_ARGS__);                                                          \
+            fputc('\n', stderr);                                                                   \
+            gmt_failures++;                                                                        \
+        }                                                                                          \
     } while (0)
 
-#define CHECK_EQ_INT(a, b)                                                                     \
-    do {                                                                                       \
-        long long gmt_a = (long long)(a), gmt_b = (long long)(b);                              \
-        if (gmt_a != gmt_b) {                                                                  \
-            fprintf(stderr, "%s:%d: CHECK_EQ_INT failed: %s = %lld, %s = %lld\n", __FILE__,    \
-                    __LINE__, #a, gmt_a, #b, gmt_b);                                           \
-            gmt_failures++;                                                                    \
-        }                                                                                      \
+#define CHECK_EQ_INT(a, b)                                                                         \
+    do {                                                                                           \
+        long long gmt_a = (long long)(a), gmt_b = (long long)(b);                                  \
+        if (gmt_a != gmt_b) {                                                                      \
+            fprintf(stderr, "%s:%d: CHECK_EQ_INT failed: %s = %lld, %s = %lld\n", __FILE__,        \
+                    __LINE__, #a, gmt_a, #b, gmt_b);                                               \
+            gmt_failures++;                                                                        \
+        }                                                                                          \
     } while (0)
 
-#define CHECK_NEAR(a, b, tol)                                                                  \
-    do {                                                                                       \
-        double gmt_a = (double)(a), gmt_b = (double)(b), gmt_t = (double)(tol);                \
-        if (!(fabs(gmt_a - gmt_b) <= gmt_t)) {                                                 \
-            fprintf(stderr, "%s:%d: CHECK_NEAR failed: %s = %.17g, %s = %.17g, tol %g\n",      \
-                    __FILE__, __LINE__, #a, gmt_a, #b, gmt_b, gmt_t);                          \
-            gmt_failures++;                                                                    \
-        }                                                                                      \
+#define CHECK_NEAR(a, b, tol)                                                                      \
+    do {                                                                                           \
+        double gmt_a = (double)(a), gmt_b = (double)(b), gmt_t = (double)(tol);                    \
+        if (!(fabs(gmt_a - gmt_b) <= gmt_t)) {                                                     \
+            fprintf(stderr, "%s:%d: CHECK_NEAR failed: %s = %.17g, %s = %.17g, tol %g\n",          \
+                    __FILE__, __LINE__, #a, gmt_a, #b, gmt_b, gmt_t);                              \
+            gmt_failures++;                                                                        \
+        }                                                                                          \
     } while (0)
 
-#define CHECK_STR_EQ(a, b)                                                                     \
-    do {                                                                                       \
-        const char *gmt_a = (a), *gmt_b = (b);                                                 \
-        if (!gmt_a || !gmt_b || strcmp(gmt_a, gmt_b) != 0) {                                   \
-            fprintf(stderr, "%s:%d: CHECK_STR_EQ failed: \"%s\" != \"%s\"\n", __FILE__,        \
-                    __LINE__, gmt_a ? gmt_a : "(null)", gmt_b ? gmt_b : "(null)");             \
-            gmt_failures++;                                                                    \
-        }                                                                                      \
+#define CHECK_STR_EQ(a, b)                                                                         \
+    do {                                                                                           \
+        const char *gmt_a = (a), *gmt_b = (b);                                                     \
+        if (!gmt_a || !gmt_b || strcmp(gmt_a, gmt_b) != 0) {                                       \
+            fprintf(stderr, "%s:%d: CHECK_STR_EQ failed: \"%s\" != \"%s\"\n", __FILE__, __LINE__,  \
+                    gmt_a ? gmt_a : "(null)", gmt_b ? gmt_b : "(null)");                           \
+            gmt_failures++;                                                                        \
+        }                                                                                          \
     } while (0)
 
 /* The message of a gm_error must contain `needle`. */
-#define CHECK_CONTAINS(hay, needle)                                                            \
-    do {                                                                                       \
-        const char *gmt_h = (hay), *gmt_n = (needle);                                          \
-        if (!gmt_h || !strstr(gmt_h, gmt_n)) {                                                 \
-            fprintf(stderr, "%s:%d: CHECK_CONTAINS failed: \"%s\" lacks \"%s\"\n", __FILE__,   \
-                    __LINE__, gmt_h ? gmt_h : "(null)", gmt_n);                                \
-            gmt_failures++;                                                                    \
-        }                                                                                      \
+#define CHECK_CONTAINS(hay, needle)                                                                \
+    do {                                                                                           \
+        const char *gmt_h = (hay), *gmt_n = (needle);                                              \
+        if (!gmt_h || !strstr(gmt_h, gmt_n)) {                                                     \
+            fprintf(stderr, "%s:%d: CHECK_CONTAINS failed: \"%s\" lacks \"%s\"\n", __FILE__,       \
+                    __LINE__, gmt_h ? gmt_h : "(null)", gmt_n);                                    \
+            gmt_failures++;                                                                        \
+        }                                                                                          \
     } while (0)
 
 /* Evaluate a gm_status expression; on failure print the status and err.msg. */
@@ -90,24 +90,24 @@ static inline const char *gmt_err_msg(const gm_error *e)
 {
     return e ? e->msg : "";
 }
-#define CHECK_OK(expr, errp)                                                                   \
-    do {                                                                                       \
-        gm_status gmt_s = (expr);                                                              \
-        if (gmt_s != GM_OK) {                                                                  \
-            fprintf(stderr, "%s:%d: %s returned %s: %s\n", __FILE__, __LINE__, #expr,          \
-                    gm_status_name(gmt_s), gmt_err_msg(errp));                                 \
-            gmt_failures++;                                                                    \
-        }                                                                                      \
+#define CHECK_OK(expr, errp)                                                                       \
+    do {                                                                                           \
+        gm_status gmt_s = (expr);                                                                  \
+        if (gmt_s != GM_OK) {                                                                      \
+            fprintf(stderr, "%s:%d: %s returned %s: %s\n", __FILE__, __LINE__, #expr,              \
+                    gm_status_name(gmt_s), gmt_err_msg(errp));                                     \
+            gmt_failures++;                                                                        \
+        }                                                                                          \
     } while (0)
 
 /* Skip the current case (e.g. shared data absent) and return from it. */
-#define GMT_SKIP(...)                                                                          \
-    do {                                                                                       \
-        fprintf(stderr, "SKIP: ");                                                             \
-        fprintf(stderr, __VA_ARGS__);                                                          \
-        fputc('\n', stderr);                                                                   \
-        gmt_case_skipped = 1;                                                                  \
-        return;                                                                                \
+#define GMT_SKIP(...)                                                                              \
+    do {                                                                                           \
+        fprintf(stderr, "SKIP: ");                                                                 \
+        fprintf(stderr, __VA_ARGS__);                                                              \
+        fputc('\n', stderr);                                                                       \
+        gmt_case_skipped = 1;                                                                      \
+        return;                                                                                    \
     } while (0)
 
 typedef struct gmt_case {
@@ -115,7 +115,10 @@ typedef struct gmt_case {
     void (*fn)(void);
 } gmt_case;
 
-#define GMT_CASE(f) {#f, f}
+#define GMT_CASE(f)                                                                                \
+    {                                                                                              \
+#f, f                                                                                      \
+    }
 
 static inline int gmt_run(const gmt_case *cases, int n, int argc, char **argv)
 {
@@ -142,11 +145,11 @@ static inline int gmt_run(const gmt_case *cases, int n, int argc, char **argv)
     return ran > 0 && skipped == ran ? 77 : 0;
 }
 
-#define GMT_MAIN(...)                                                                          \
-    int main(int argc, char **argv)                                                            \
-    {                                                                                          \
-        static const gmt_case cases[] = {__VA_ARGS__};                                         \
-        return gmt_run(cases, (int)(sizeof cases / sizeof cases[0]), argc, argv);              \
+#define GMT_MAIN(...)                                                                              \
+    int main(int argc, char **argv)                                                                \
+    {                                                                                              \
+        static const gmt_case gmt_cases_[] = {__VA_ARGS__};                                        \
+        return gmt_run(gmt_cases_, (int)(sizeof gmt_cases_ / sizeof gmt_cases_[0]), argc, argv);   \
     }
 
 /* ---- paths and files ---- */

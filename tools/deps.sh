@@ -10,7 +10,7 @@ GM_PACKAGES=(
   libpng-dev libjpeg62-turbo-dev
   libjansson-dev libmicrohttpd-dev libsqlite3-dev
   libcurl4-openssl-dev # integration tests drive geomaskd with libcurl
-  curl                 # the demo talks to geomaskd with curl
+  curl jq              # the demo talks to geomaskd with curl and reads JSON with jq
 )
 
 missing=()

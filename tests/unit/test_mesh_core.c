@@ -8,8 +8,7 @@ static double tri_area2(const double *p, const uint32_t *t, double n[3])
     const double *a = p + 3 * t[0], *b = p + 3 * t[1], *c = p + 3 * t[2];
     double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
     double v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-    double x[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
-                   u[0] * v[1] - u[1] * v[0]};
+    double x[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
     return x[0] * n[0] + x[1] * n[1] + x[2] * n[2];
 }
 

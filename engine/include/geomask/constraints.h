@@ -33,11 +33,11 @@ typedef struct gm_constraint {
  * collinear points are rejected too).
  * On failure err->element names the offending entry (the second of a duplicate pair) and
  * the message says what is wrong, e.g. "constraint 4: vertex 99999 out of range (mesh has
- * 33000 vertices)". Returns GM_OK or GM_E_INVALID_ARG.
+ * 33000 vertices)". Returns GM_OK, GM_E_INVALID_ARG, or GM_E_NOMEM (k > 64 needs a
+ * temporary sort buffer).
  */
-gm_status gm_constraints_validate(const gm_constraint *constraints, size_t k,
-                                  const gm_mesh *mesh, int64_t width, int64_t height,
-                                  gm_error *err);
+gm_status gm_constraints_validate(const gm_constraint *constraints, size_t k, const gm_mesh *mesh,
+                                  int64_t width, int64_t height, gm_error *err);
 
 #ifdef __cplusplus
 }

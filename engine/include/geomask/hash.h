@@ -17,9 +17,9 @@ extern "C" {
 
 typedef struct gm_sha256_ctx {
     uint32_t state[8];
-    uint64_t length;     /* bytes hashed so far */
+    uint64_t length; /* bytes hashed so far */
     uint8_t block[64];
-    size_t used;         /* bytes in block */
+    size_t used; /* bytes in block */
 } gm_sha256_ctx;
 
 void gm_sha256_init(gm_sha256_ctx *h);

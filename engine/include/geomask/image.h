@@ -34,10 +34,10 @@ const char *gm_image_format_name(gm_image_format format);
 
 /* A zero field takes the default in brackets (SPEC section 1). */
 typedef struct gm_image_limits {
-    int64_t max_width;   /* [10,000] */
-    int64_t max_height;  /* [10,000] */
-    int64_t max_pixels;  /* [100,000,000] */
-    size_t max_bytes;    /* encoded input size [256 MiB] */
+    int64_t max_width;  /* [10,000] */
+    int64_t max_height; /* [10,000] */
+    int64_t max_pixels; /* [100,000,000] */
+    size_t max_bytes;   /* encoded input size [256 MiB] */
 } gm_image_limits;
 
 /* What the header says, without decoding pixels. */
@@ -79,7 +79,8 @@ int gm_image_channels(const gm_image *image);
 const uint8_t *gm_image_pixels(const gm_image *image);
 /* The header facts of the source (format and source_* fields of the decoded file). */
 const gm_image_info *gm_image_source_info(const gm_image *image);
-/* SHA-256 of the bytes given to gm_image_decode (of the pixels for gm_image_create). */
+/* SHA-256 of the bytes given to gm_image_decode (of the shape and pixels for
+ * gm_image_create). */
 const uint8_t *gm_image_digest(const gm_image *image);
 
 /*

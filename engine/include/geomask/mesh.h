@@ -35,10 +35,10 @@ const char *gm_mesh_format_name(gm_mesh_format format);
 
 /* Limits checked while parsing; a zero field takes the default in brackets. */
 typedef struct gm_mesh_limits {
-    size_t max_bytes;      /* input size [512 MiB] */
-    int64_t max_vertices;  /* [20,000,000] */
-    int64_t max_faces;     /* [40,000,000] */
-    int max_face_degree;   /* corners of one polygon [1024] */
+    size_t max_bytes;     /* input size [512 MiB] */
+    int64_t max_vertices; /* [20,000,000] */
+    int64_t max_faces;    /* [40,000,000] */
+    int max_face_degree;  /* corners of one polygon [1024] */
 } gm_mesh_limits;
 
 /*
@@ -56,8 +56,8 @@ typedef struct gm_mesh_limits {
  * a PLY without a face or tristrips element); GM_E_NOMEM.
  * Faces with repeated corners (e.g. 1 2 2 3) keep their distinct corners in order.
  */
-gm_status gm_mesh_parse(const void *data, size_t size, const gm_mesh_limits *limits,
-                        gm_mesh **out, gm_error *err);
+gm_status gm_mesh_parse(const void *data, size_t size, const gm_mesh_limits *limits, gm_mesh **out,
+                        gm_error *err);
 
 /*
  * Make a mesh from arrays (tests, generated examples).
@@ -101,31 +101,37 @@ const uint8_t *gm_mesh_digest(const gm_mesh *mesh);
 /* Nonzero when vertex v is a corner of at least one face. */
 int gm_mesh_vertex_in_face(const gm_mesh *mesh, size_t v);
 
+/* Undirected polygon-edge adjacency in CSR form (offsets n_vertices + 1; neighbours sorted,
+ * unique). Caller frees both with gm_mesh_adjacency_free. */
+gm_status gm_mesh_adjacency(const gm_mesh *mesh, uint32_t **offsets, uint32_t **neighbours,
+                            gm_error *err);
+void gm_mesh_adjacency_free(uint32_t *offsets, uint32_t *neighbours);
+
 #define GM_MESH_DEGREE_BINS 16
 
 typedef struct gm_mesh_summary {
     int64_t vertices;
     int64_t faces;
-    int64_t triangles;       /* of the internal triangulation */
-    int64_t edges;           /* unique undirected polygon edges */
+    int64_t triangles; /* of the internal triangulation */
+    int64_t edges;     /* unique undirected polygon edges */
     /* faces_by_degree[d] = faces with d corners, for 3 <= d < GM_MESH_DEGREE_BINS;
      * faces_by_degree[0] counts the faces with GM_MESH_DEGREE_BINS or more corners. */
     int64_t faces_by_degree[GM_MESH_DEGREE_BINS];
     int64_t max_face_degree;
-    int64_t boundary_edges;  /* edges used by exactly one face */
-    int64_t boundary_loops;  /* closed chains of boundary edges */
-    int64_t components;      /* connected components of the faces (unreferenced vertices
-                                are not components) */
-    int64_t euler;           /* χ = V − E + F over referenced vertices */
-    int64_t genus;           /* Σ over components (2 − χ_c − b_c) / 2; meaningful when
-                                manifold and orientable */
+    int64_t boundary_edges;        /* edges used by exactly one face */
+    int64_t boundary_loops;        /* closed chains of boundary edges */
+    int64_t components;            /* connected components of the faces (unreferenced vertices
+                                      are not components) */
+    int64_t euler;                 /* χ = V − E + F over referenced vertices */
+    int64_t genus;                 /* Σ over components (2 − χ_c − b_c) / 2; meaningful when
+                                      manifold and orientable */
     int64_t non_manifold_edges;    /* edges used by more than two faces */
     int64_t non_manifold_vertices; /* vertices whose faces form more than one fan */
     int64_t inconsistent_edges;    /* interior edges used twice in the same direction */
     int64_t unreferenced_vertices;
-    int64_t degenerate_faces;      /* zero area (relative to the mesh scale) */
+    int64_t degenerate_faces;        /* zero area (relative to the mesh scale) */
     double bbox_min[3], bbox_max[3]; /* over referenced vertices */
-    double diagonal;               /* bounding-box diagonal ("diag" of SPEC section 3) */
+    double diagonal;                 /* bounding-box diagonal ("diag" of SPEC section 3) */
     double mean_edge_length;
 } gm_mesh_summary;
 

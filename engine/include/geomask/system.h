@@ -11,13 +11,13 @@ extern "C" {
 #endif
 
 typedef struct gm_system_info {
-    char version[32];      /* geomask version */
-    char blas[160];        /* e.g. "OpenBLAS 0.3.21 DYNAMIC_ARCH NO_AFFINITY Haswell MAX_THREADS=64" */
+    char version[32]; /* geomask version */
+    char blas[160];   /* e.g. "OpenBLAS 0.3.21 DYNAMIC_ARCH NO_AFFINITY Haswell MAX_THREADS=64" */
     char blas_library[256]; /* file the dgemm_ in use comes from */
-    int blas_is_openblas;  /* 1 when dgemm_ resolves to OpenBLAS */
-    int blas_threads;      /* OpenBLAS threads, or 1 */
-    char cholmod[32];      /* e.g. "3.0.14" */
-    int cpus;              /* online processors */
+    int blas_is_openblas;   /* 1 when dgemm_ resolves to OpenBLAS */
+    int blas_threads;       /* OpenBLAS threads, or 1 */
+    char cholmod[32];       /* e.g. "3.0.14" */
+    int cpus;               /* online processors */
 } gm_system_info;
 
 void gm_system_info_get(gm_system_info *out);

@@ -1,0 +1,24 @@
+/*
+ * Job parameters (SPEC section 1 "Parameters") from JSON: {"smoothness": "thin_plate",
+ * "omega": 1, "sigma": 1, "threshold": 0.01, "mismatch_ratio": [0.8, 1.25],
+ * "geodesics": "heat", "subpixel": true, "uv_fill": "harmonic", "outputs": [...]}.
+ */
+#ifndef GM_API_PARAMS_H
+#define GM_API_PARAMS_H
+
+#include <jansson.h>
+
+#include <geomask/pipeline.h>
+
+/*
+ * Apply the members of `obj` (a JSON object; NULL = nothing) to `p` (start from
+ * gm_params_init). Unknown members and wrong types are GM_E_PARSE with a message naming
+ * the member ("params.omega: expected a number, got a string"); values out of range are
+ * GM_E_INVALID_ARG (gm_params_check's message).
+ */
+gm_status api_params_from_json(const json_t *obj, gm_params *p, gm_error *err);
+
+/* The parameters as a JSON object (all of them, defaults included). */
+json_t *api_params_to_json(const gm_params *p);
+
+#endif

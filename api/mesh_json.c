@@ -1,0 +1,138 @@
+/* Mesh summaries as JSON (api_mesh.h). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include <jansson.h>
+
+#include <geomask/hash.h>
+
+#include "api_mesh.h"
+
+/* Sets key to v (stolen); nonzero when v is NULL or the set failed. */
+static int put(json_t *o, const char *key, json_t *v)
+{
+    return !v || json_object_set_new(o, key, v) != 0;
+}
+
+static json_t *real_or_null(double x)
+{
+    return isfinite(x) ? json_real(x) : json_null();
+}
+
+static json_t *vec3(const double *v)
+{
+    return json_pack("[o, o, o]", real_or_null(v[0]), real_or_null(v[1]), real_or_null(v[2]));
+}
+
+/* Counts of faces per degree; the summary's bins, or exact degrees read from the mesh. */
+static json_t *degrees(const gm_mesh *mesh, const gm_mesh_summary *s)
+{
+    json_t *o = json_object();
+    if (!o)
+        return NULL;
+    int64_t *count = NULL;
+    int64_t top = GM_MESH_DEGREE_BINS - 1;
+    if (mesh && s->faces_by_degree[0] > 0) {
+        top = s->max_face_degree;
+        count = calloc((size_t)top + 1, sizeof *count);
+        if (!count) {
+            json_decref(o);
+            return NULL;
+        }
+        const uint32_t *off = gm_mesh_face_offsets(mesh);
+        for (size_t f = 0; f < gm_mesh_face_count(mesh); f++) {
+            int64_t d = off[f + 1] - off[f];
+            if (d <= top)
+                count[d]++;
+        }
+    }
+    int bad = 0;
+    char key[24];
+    for (int64_t d = 3; d <= top && !bad; d++) {
+        int64_t n = count ? count[d] : s->faces_by_degree[d];
+        snprintf(key, sizeof key, "%lld", (long long)d);
+        if (n)
+            bad = put(o, key, json_integer((json_int_t)n));
+    }
+    if (!count && s->faces_by_degree[0] && !bad) /* no mesh to tell the large degrees apart */
+        bad = put(o, "16+", json_integer((json_int_t)s->faces_by_degree[0]));
+    free(count);
+    if (bad) {
+        json_decref(o);
+        return NULL;
+    }
+    return o;
+}
+
+/* "3 unreferenced vertices (in no face)"; nonzero on failure. */
+static int warn(json_t *a, int64_t n, const char *one, const char *many, const char *why)
+{
+    if (n <= 0)
+        return 0;
+    char text[160];
+    snprintf(text, sizeof text, "%lld %s%s", (long long)n, n == 1 ? one : many, why);
+    return json_array_append_new(a, json_string(text)) != 0;
+}
+
+static json_t *warnings(const gm_mesh_summary *s)
+{
+    json_t *a = json_array();
+    if (!a)
+        return NULL;
+    int bad = warn(a, s->unreferenced_vertices, "unreferenced vertex", "unreferenced vertices",
+                   " (in no face)") ||
+              warn(a, s->degenerate_faces, "degenerate face", "degenerate faces", " (zero area)") ||
+              warn(a, s->non_manifold_edges, "non-manifold edge", "non-manifold edges",
+                   " (used by more than two faces)") ||
+              warn(a, s->non_manifold_vertices, "non-manifold vertex", "non-manifold vertices",
+                   " (faces around them form several fans)") ||
+              warn(a, s->components > 1 ? s->components : 0, "", "connected components", "") ||
+              warn(a, s->inconsistent_edges, "inconsistently oriented edge",
+                   "inconsistently oriented edges", " (both faces run the same way)");
+    if (bad) {
+        json_decref(a);
+        return NULL;
+    }
+    return a;
+}
+
+json_t *api_mesh_summary_json(const gm_mesh *mesh, const gm_mesh_summary *s)
+{
+    json_t *o = json_object();
+    if (!o)
+        return NULL;
+    int bad = 0;
+    if (mesh)
+        bad |= put(o, "format", json_string(gm_mesh_format_name(gm_mesh_source_format(mesh))));
+    bad |= put(o, "vertices", json_integer((json_int_t)s->vertices));
+    bad |= put(o, "faces", json_integer((json_int_t)s->faces));
+    bad |= put(o, "faces_by_degree", degrees(mesh, s));
+    bad |= put(o, "triangles", json_integer((json_int_t)s->triangles));
+    bad |= put(o, "edges", json_integer((json_int_t)s->edges));
+    bad |= put(o, "boundary_edges", json_integer((json_int_t)s->boundary_edges));
+    bad |= put(o, "boundary_loops", json_integer((json_int_t)s->boundary_loops));
+    bad |= put(o, "components", json_integer((json_int_t)s->components));
+    bad |= put(o, "euler_characteristic", json_integer((json_int_t)s->euler));
+    bad |= put(o, "genus", json_integer((json_int_t)s->genus));
+    bad |= put(o, "non_manifold_edges", json_integer((json_int_t)s->non_manifold_edges));
+    bad |= put(o, "non_manifold_vertices", json_integer((json_int_t)s->non_manifold_vertices));
+    bad |= put(o, "inconsistent_edges", json_integer((json_int_t)s->inconsistent_edges));
+    bad |= put(o, "unreferenced_vertices", json_integer((json_int_t)s->unreferenced_vertices));
+    bad |= put(o, "degenerate_faces", json_integer((json_int_t)s->degenerate_faces));
+    bad |=
+        put(o, "bbox", json_pack("{s:o, s:o}", "min", vec3(s->bbox_min), "max", vec3(s->bbox_max)));
+    bad |= put(o, "diagonal", real_or_null(s->diagonal));
+    bad |= put(o, "mean_edge_length", real_or_null(s->mean_edge_length));
+    if (mesh) {
+        char hex[2 * GM_SHA256_SIZE + 1];
+        gm_sha256_hex(gm_mesh_digest(mesh), hex);
+        bad |= put(o, "sha256", json_string(hex));
+    }
+    bad |= put(o, "warnings", warnings(s));
+    if (bad) {
+        json_decref(o);
+        return NULL;
+    }
+    return o;
+}

@@ -1,0 +1,116 @@
+/* report.json from a gm_result (SPEC sections 3 and 4). */
+#include <math.h>
+
+#include <geomask/hash.h>
+#include <geomask/system.h>
+
+#include "api_params.h"
+#include "api_report.h"
+
+json_t *api_json_number(double v)
+{
+    return isfinite(v) ? json_real(v) : json_null();
+}
+
+static json_t *deform_json(const gm_deform_stats *d)
+{
+    return json_pack(
+        "{s:o, s:o, s:o, s:i, s:o, s:o}", "assemble_seconds", api_json_number(d->assemble_seconds),
+        "factor_seconds", api_json_number(d->factor_seconds), "solve_seconds",
+        api_json_number(d->solve_seconds), "refinement_steps", d->refinement_steps, "residual",
+        api_json_number(d->residual), "anchor_rms", api_json_number(d->anchor_rms));
+}
+
+static json_t *metrics_json(const gm_result_info *in)
+{
+    const gm_metrics *m = &in->metrics;
+    json_t *pairs = json_array(), *ratios = json_array();
+    for (size_t i = 0; i < in->n_pairs; i++) {
+        uint32_t a = in->pairs[2 * i], b = in->pairs[2 * i + 1];
+        json_array_append_new(pairs, json_pack("[i,i]", (int)a, (int)b));
+        json_array_append_new(ratios, api_json_number(in->ratio[a * (size_t)in->k + b]));
+    }
+    return json_pack(
+        "{s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:I, s:o, s:o}", "constraint_residual",
+        api_json_number(m->constraint_residual), "fit_mean", api_json_number(m->fit_mean),
+        "fit_p95", api_json_number(m->fit_p95), "coverage", api_json_number(m->coverage),
+        "uv_flipped", api_json_number(m->uv_flipped), "uv_degenerate",
+        api_json_number(m->uv_degenerate), "conformal_mean", api_json_number(m->conformal_mean),
+        "conformal_p95", api_json_number(m->conformal_p95), "area_p5", api_json_number(m->area_p5),
+        "area_p95", api_json_number(m->area_p95), "shared_pixels", (json_int_t)m->shared_pixels,
+        "mismatch_pairs", pairs, "mismatch_ratios", ratios);
+}
+
+json_t *api_report_json(const gm_job *job, const gm_result *r)
+{
+    const gm_result_info *in = gm_result_info_get(r);
+    json_t *timings = json_object();
+    for (int s = 0; s < GM_STAGE_COUNT; s++)
+        json_object_set_new(timings, gm_stage_name((gm_stage)s), json_real(in->seconds[s]));
+    json_object_set_new(timings, "total", json_real(in->total_seconds));
+    char mesh_hex[65], image_hex[65];
+    gm_sha256_hex(gm_mesh_digest(job->mesh), mesh_hex);
+    gm_sha256_hex(gm_image_digest(job->image), image_hex);
+    json_t *warnings = json_array();
+    for (size_t i = 0; i < in->n_warnings; i++)
+        json_array_append_new(warnings, json_string(in->warnings[i]));
+    gm_system_info si;
+    gm_system_info_get(&si);
+    json_t *rep = json_pack(
+        "{s:s, s:o, s:{s:{s:s, s:I, s:I, s:I}, s:{s:s, s:I, s:I}, s:I}, s:o, s:{s:I, s:I, s:I, "
+        "s:I, s:I, s:I, s:I, s:I, s:I, s:I}, s:f, s:f}",
+        "geomask", gm_version(), "params", api_params_to_json(&job->params), "inputs", "mesh",
+        "sha256", mesh_hex, "vertices", (json_int_t)in->vertices, "faces", (json_int_t)in->faces,
+        "triangles", (json_int_t)in->triangles, "image", "sha256", image_hex, "width",
+        (json_int_t)in->width, "height", (json_int_t)in->height, "constraints", (json_int_t)in->k,
+        "timings", timings, "counts", "vertices", (json_int_t)in->vertices, "faces",
+        (json_int_t)in->faces, "triangles", (json_int_t)in->triangles, "pixels",
+        (json_int_t)in->pixels, "constraints", (json_int_t)in->k, "candidates",
+        (json_int_t)in->candidates, "matched", (json_int_t)in->matched, "unmatched",
+        (json_int_t)in->unmatched, "filled", (json_int_t)in->filled, "without_uv",
+        (json_int_t)in->without_uv, "threshold", in->threshold_abs, "diag", in->diag);
+    if (!rep)
+        return NULL;
+    if (!job->initial_only)
+        json_object_set_new(rep, "metrics", metrics_json(in));
+    json_t *solver = json_pack(
+        "{s:o, s:{s:b, s:o, s:o, s:o}}", "deform_initial", deform_json(&in->deform_initial), "grid",
+        "reused", in->grid_reused, "analyse_seconds", api_json_number(in->grid.analyse_seconds),
+        "nnz_l", api_json_number(in->grid.nnz_l), "flops", api_json_number(in->grid.flops));
+    if (!job->initial_only)
+        json_object_set_new(solver, "deform_final", deform_json(&in->deform_final));
+    json_object_set_new(rep, "solver", solver);
+    if (!job->initial_only) {
+        json_object_set_new(rep, "geodesics",
+                            json_pack("{s:s, s:b, s:f, s:f, s:I}", "method",
+                                      gm_geodesic_method_name(job->params.geodesics.method),
+                                      "mesh_state_reused", in->mesh_surface_reused,
+                                      "mesh_prepare_seconds", in->geodesics_mesh_prepare_seconds,
+                                      "image_prepare_seconds", in->geodesics_image_prepare_seconds,
+                                      "image_step", (json_int_t)in->image_step));
+        json_object_set_new(rep, "cache",
+                            json_pack("{s:I, s:I}", "hits", (json_int_t)in->cache_hits, "misses",
+                                      (json_int_t)in->cache_misses));
+        json_object_set_new(
+            rep, "matching",
+            json_pack("{s:f, s:f, s:f, s:I}", "build_seconds", in->match_build_seconds,
+                      "query_seconds", in->match_query_seconds, "subpixel_seconds",
+                      in->match_subpixel_seconds, "walk_exact", (json_int_t)in->match_walk_exact));
+    }
+    json_t *outl = json_array();
+    for (size_t i = 0; i < in->n_outliers; i++) {
+        const gm_outlier *o = &in->outliers[i];
+        json_array_append_new(outl,
+                              json_pack("{s:I, s:I, s:I, s:I, s:o, s:b}", "constraint",
+                                        (json_int_t)o->index, "vertex", (json_int_t)o->vertex,
+                                        "disagreeing", (json_int_t)o->disagreeing, "compared",
+                                        (json_int_t)o->compared, "median_ratio",
+                                        api_json_number(o->median_ratio), "dropped", o->dropped));
+    }
+    json_object_set_new(rep, "outlier_constraints", outl);
+    json_object_set_new(rep, "warnings", warnings);
+    json_object_set_new(rep, "system",
+                        json_pack("{s:s, s:b, s:i, s:s}", "blas", si.blas, "blas_is_openblas",
+                                  si.blas_is_openblas, "cpus", si.cpus, "cholmod", si.cholmod));
+    return rep;
+}

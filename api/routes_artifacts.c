@@ -1,0 +1,136 @@
+/*
+ * GET /v1/jobs/{id}/artifacts/{name}: the files of SPEC section 4, content-addressed. The
+ * ETag is the sha256 (so If-None-Match and If-Range work across jobs that produced the same
+ * bytes), one byte range per request is served as 206 (RFC 9110 section 14), several
+ * ranges fall back to the whole file, which RFC 9110 allows.
+ */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "routes_internal.h"
+
+/* RFC 9530 Content-Digest wants the digest in base64. */
+static void base64(const unsigned char *in, size_t n, char *out)
+{
+    static const char tab[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    size_t o = 0;
+    for (size_t i = 0; i < n; i += 3) {
+        unsigned v = (unsigned)in[i] << 16 | (i + 1 < n ? (unsigned)in[i + 1] << 8 : 0) |
+                     (i + 2 < n ? in[i + 2] : 0);
+        out[o++] = tab[v >> 18 & 63];
+        out[o++] = tab[v >> 12 & 63];
+        out[o++] = i + 1 < n ? tab[v >> 6 & 63] : '=';
+        out[o++] = i + 2 < n ? tab[v & 63] : '=';
+    }
+    out[o] = 0;
+}
+
+static int hexval(char c)
+{
+    return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+}
+
+typedef enum { RANGE_NONE, RANGE_OK, RANGE_BAD } range_kind;
+
+/* "bytes=a-b", "bytes=a-", "bytes=-n" against a file of `size` bytes. A syntactically
+ * invalid or multi-range header is ignored (RANGE_NONE), as RFC 9110 permits. */
+static range_kind parse_range(const char *h, uint64_t size, uint64_t *lo, uint64_t *hi)
+{
+    if (!h || strncmp(h, "bytes=", 6) != 0 || strchr(h, ','))
+        return RANGE_NONE;
+    const char *p = h + 6;
+    char *end;
+    errno = 0;
+    if (*p == '-') {
+        unsigned long long n = strtoull(p + 1, &end, 10);
+        if (errno || *end || end == p + 1)
+            return RANGE_NONE;
+        if (n == 0 || size == 0)
+            return RANGE_BAD;
+        *lo = n >= size ? 0 : size - n;
+        *hi = size - 1;
+        return RANGE_OK;
+    }
+    unsigned long long a = strtoull(p, &end, 10);
+    if (errno || end == p || *end != '-')
+        return RANGE_NONE;
+    const char *q = end + 1;
+    unsigned long long b = size ? size - 1 : 0;
+    if (*q) {
+        b = strtoull(q, &end, 10);
+        if (errno || *end || end == q || b < a)
+            return RANGE_NONE;
+    }
+    if (a >= size)
+        return RANGE_BAD;
+    *lo = a;
+    *hi = b >= size ? size - 1 : b;
+    return RANGE_OK;
+}
+
+void api_h_artifact_get(const api_service *s, const api_request *rq, const api_plan *plan,
+                        api_response *rs)
+{
+    api_artifact a;
+    int fd = -1;
+    gm_error e;
+    gm_error_clear(&e);
+    api_bstatus bs = s->be.artifact_open(s->be.self, plan->params[0], api_plan_owner(plan),
+                                         plan->params[1], &a, &fd, &e);
+    if (bs != API_B_OK) {
+        api_backend_problem(rs, s, bs, &e, "artifact");
+        return;
+    }
+    char etag[80];
+    snprintf(etag, sizeof etag, "\"sha256:%s\"", a.sha256);
+    uint64_t size = (uint64_t)a.size;
+    const char *inm = api_request_header(rq, "If-None-Match");
+    if (inm && (strstr(inm, etag) || !strcmp(inm, "*"))) {
+        close(fd);
+        api_response_body(rs, 304, "", NULL, 0);
+        api_response_header(rs, "ETag", "%s", etag);
+        return;
+    }
+    uint64_t lo = 0, hi = size ? size - 1 : 0;
+    const char *ifr = api_request_header(rq, "If-Range");
+    range_kind rk = parse_range(api_request_header(rq, "Range"), size, &lo, &hi);
+    if (ifr && strcmp(ifr, etag) != 0)
+        rk = RANGE_NONE; /* the client's copy is another version: send it all */
+    if (rk == RANGE_BAD) {
+        close(fd);
+        api_problem(rs, API_P_RANGE, "%s has %llu bytes", a.name, (unsigned long long)size);
+        api_response_header(rs, "Content-Range", "bytes */%llu", (unsigned long long)size);
+        return;
+    }
+    rs->status = rk == RANGE_OK ? 206 : 200;
+    rs->kind = API_BODY_FILE;
+    rs->fd = fd;
+    rs->offset = rk == RANGE_OK ? lo : 0;
+    rs->length = rk == RANGE_OK ? hi - lo + 1 : size;
+    snprintf(rs->content_type, sizeof rs->content_type, "%s", a.media_type);
+    if (rk == RANGE_OK)
+        api_response_header(rs, "Content-Range", "bytes %llu-%llu/%llu", (unsigned long long)lo,
+                            (unsigned long long)hi, (unsigned long long)size);
+    api_response_header(rs, "ETag", "%s", etag);
+    api_response_header(rs, "Accept-Ranges", "bytes");
+    api_response_header(rs, "Cache-Control", "public, max-age=31536000, immutable");
+    api_response_header(rs, "Content-Disposition", "inline; filename=\"%s\"", a.name);
+    unsigned char d[32];
+    int ok = strlen(a.sha256) == 64;
+    for (int i = 0; ok && i < 32; i++) {
+        int h1 = hexval(a.sha256[2 * i]), h2 = hexval(a.sha256[2 * i + 1]);
+        if (h1 < 0 || h2 < 0) {
+            ok = 0;
+            break;
+        }
+        d[i] = (unsigned char)(h1 << 4 | h2);
+    }
+    if (ok && rk != RANGE_OK) {
+        char b64[48];
+        base64(d, 32, b64);
+        api_response_header(rs, "Content-Digest", "sha-256=:%s:", b64);
+    }
+}

@@ -1,0 +1,40 @@
+/* Shared by the route handlers (api/routes*.c): JSON answers, the job object, the
+ * handlers themselves. Not for server/ (it includes jansson). */
+#ifndef GM_API_ROUTES_INTERNAL_H
+#define GM_API_ROUTES_INTERNAL_H
+
+#include <stdint.h>
+
+#include <jansson.h>
+
+#include "api_problem.h"
+#include "api_routes.h"
+
+/* Answer with a JSON document (stolen); NULL doc means out of memory (503). */
+void api_json(api_response *r, int status, json_t *doc);
+
+/* The problem for a backend failure. */
+void api_backend_problem(api_response *r, const api_service *s, api_bstatus st, const gm_error *e,
+                         const char *what);
+
+/* The job object clients see (SPEC section 6: status, stage, progress, timings, metrics,
+ * error, artifact links). */
+json_t *api_job_json(const api_job_row *row);
+/* The strong ETag of a job's representation: "\"<rev>\"". */
+void api_job_etag(const api_job_row *row, char *out, size_t cap);
+/* 1 for succeeded, failed, canceled. */
+int api_job_terminal(const char *status);
+
+/* Wall clock ms. */
+int64_t api_now_ms(void);
+
+/* A Server-Sent Events stream of job `id` (owner filter as the plan's). */
+api_stream *api_events_open(const api_service *s, const char *id, const char *owner,
+                            int64_t last_event_id);
+
+api_handler api_h_healthz, api_h_readyz, api_h_metrics, api_h_openapi;
+api_handler api_h_mesh_post, api_h_mesh_get, api_h_image_post, api_h_image_get;
+api_handler api_h_job_post, api_h_job_get, api_h_job_list, api_h_job_cancel;
+api_handler api_h_job_events, api_h_artifact_get;
+
+#endif

@@ -1,0 +1,276 @@
+/* Shared by `geomask run` and `geomask deform`: options, input loading, the run, artifacts. */
+#include "job.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "api_constraints.h"
+#include "api_report.h"
+#include "cli.h"
+#include "render.h"
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static const char *need(int *i, int argc, char **argv)
+{
+    if (*i + 1 >= argc) {
+        cli_usage_error("%s needs a value", argv[*i]);
+        return NULL;
+    }
+    return argv[++*i];
+}
+
+int cli_job_options(cli_job *j, int argc, char **argv, int full, const char *usage)
+{
+    memset(j, 0, sizeof *j);
+    gm_params_init(&j->params);
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i], *v;
+        double d;
+        long n;
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            fputs(usage, stdout);
+            return -1;
+        } else if (!strcmp(a, "--mesh")) {
+            if (!(j->mesh_path = need(&i, argc, argv)))
+                return CLI_EXIT_USAGE;
+        } else if (!strcmp(a, "--image")) {
+            if (!(j->image_path = need(&i, argc, argv)))
+                return CLI_EXIT_USAGE;
+        } else if (!strcmp(a, "--constraints")) {
+            if (!(j->constraints_path = need(&i, argc, argv)))
+                return CLI_EXIT_USAGE;
+        } else if (!strcmp(a, "--out")) {
+            if (!(j->out_dir = need(&i, argc, argv)))
+                return CLI_EXIT_USAGE;
+        } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
+            j->quiet = 1;
+        } else if (!strcmp(a, "--smoothness")) {
+            if (!(v = need(&i, argc, argv)))
+                return CLI_EXIT_USAGE;
+            if (gm_smoothness_parse(v, &j->params.smoothness))
+                return cli_usage_error("--smoothness: expected thin_plate or paper, got '%s'", v);
+        } else if (!strcmp(a, "--threads")) {
+            if (!(v = need(&i, argc, argv)) || cli_parse_int(a, v, &n))
+                return CLI_EXIT_USAGE;
+            j->params.threads = (int)(n > 256 ? 256 : n);
+        } else if (!full) {
+            return cli_usage_error("unknown option '%s' (see --help)", a);
+        } else if (!strcmp(a, "--omega") || !strcmp(a, "--sigma") || !strcmp(a, "--threshold") ||
+                   !strcmp(a, "--heat-time")) {
+            if (!(v = need(&i, argc, argv)) || cli_parse_double(a, v, &d))
+                return CLI_EXIT_USAGE;
+            if (!strcmp(a, "--omega"))
+                j->params.omega = d;
+            else if (!strcmp(a, "--sigma"))
+                j->params.sigma = d;
+            else if (!strcmp(a, "--threshold"))
+                j->params.threshold = d;
+            else
+                j->params.geodesics.heat_time = d;
+        } else if (!strcmp(a, "--mismatch-ratio")) {
+            if (!(v = need(&i, argc, argv)))
+                return CLI_EXIT_USAGE;
+            char *end;
+            j->params.mismatch_ratio[0] = strtod(v, &end);
+            if (*end != ',' || (j->params.mismatch_ratio[1] = strtod(end + 1, &end), *end))
+                return cli_usage_error("--mismatch-ratio: expected LO,HI, got '%s'", v);
+        } else if (!strcmp(a, "--geodesics")) {
+            if (!(v = need(&i, argc, argv)))
+                return CLI_EXIT_USAGE;
+            if (gm_geodesic_method_parse(v, &j->params.geodesics.method))
+                return cli_usage_error("--geodesics: expected heat or fmm, got '%s'", v);
+        } else if (!strcmp(a, "--preview")) {
+            if (!(j->preview_path = need(&i, argc, argv)))
+                return CLI_EXIT_USAGE;
+        } else if (!strcmp(a, "--image-step")) {
+            if (!(v = need(&i, argc, argv)) || cli_parse_int(a, v, &n))
+                return CLI_EXIT_USAGE;
+            j->params.image_step = (int)(n > 1000 ? 1000 : n);
+        } else if (!strcmp(a, "--keep-outliers")) {
+            j->params.keep_outliers = 1;
+        } else if (!strcmp(a, "--no-subpixel")) {
+            j->params.subpixel = 0;
+        } else if (!strcmp(a, "--uv-fill")) {
+            if (!(v = need(&i, argc, argv)))
+                return CLI_EXIT_USAGE;
+            if (gm_uv_fill_parse(v, &j->params.uv_fill))
+                return cli_usage_error("--uv-fill: expected harmonic or none, got '%s'", v);
+        } else {
+            return cli_usage_error("unknown option '%s' (see --help)", a);
+        }
+    }
+    if (!j->mesh_path || !j->image_path || !j->constraints_path || !j->out_dir)
+        return cli_usage_error("--mesh, --image, --constraints and --out are required "
+                               "(see --help)");
+    gm_error e;
+    gm_error_clear(&e);
+    gm_status st = gm_params_check(&j->params, &e);
+    if (st != GM_OK)
+        return cli_usage_error("%s", e.msg);
+    return 0;
+}
+
+int cli_job_load(cli_job *j, double *seconds)
+{
+    double t0 = now();
+    size_t n;
+    gm_error e;
+    gm_error_clear(&e);
+    unsigned char *data = cli_read_file(j->mesh_path, &n);
+    if (!data)
+        return CLI_EXIT_INPUT;
+    gm_status st = gm_mesh_parse(data, n, NULL, &j->mesh, &e);
+    free(data);
+    if (st != GM_OK) {
+        char what[1100];
+        snprintf(what, sizeof what, "mesh %s", j->mesh_path);
+        return cli_fail(what, st, &e);
+    }
+    if (!(data = cli_read_file(j->image_path, &n)))
+        return CLI_EXIT_INPUT;
+    st = gm_image_decode(data, n, NULL, &j->image, &e);
+    free(data);
+    if (st != GM_OK) {
+        char what[1100];
+        snprintf(what, sizeof what, "image %s", j->image_path);
+        return cli_fail(what, st, &e);
+    }
+    if (!(data = cli_read_file(j->constraints_path, &n)))
+        return CLI_EXIT_INPUT;
+    st = api_constraints_parse((const char *)data, n, &j->constraints, &j->k, &e);
+    free(data);
+    if (st == GM_OK)
+        st = gm_constraints_validate(j->constraints, j->k, j->mesh, gm_image_width(j->image),
+                                     gm_image_height(j->image), &e);
+    if (st != GM_OK) {
+        char what[1100];
+        snprintf(what, sizeof what, "constraints %s", j->constraints_path);
+        return cli_fail(what, st, &e);
+    }
+    *seconds = now() - t0;
+    return 0;
+}
+
+/* ---- artifacts: temp file, renamed into place when complete ---- */
+
+typedef struct dir_writer {
+    const char *dir;
+    FILE *f;
+    char tmp[4096], path[4096];
+} dir_writer;
+
+static int file_write(void *user, const void *data, size_t size)
+{
+    dir_writer *w = user;
+    return fwrite(data, 1, size, w->f) == size ? 0 : -1;
+}
+
+static gm_status dw_open(void *user, const char *name, gm_sink *sink, gm_error *err)
+{
+    dir_writer *w = user;
+    snprintf(w->path, sizeof w->path, "%s/%s", w->dir, name);
+    snprintf(w->tmp, sizeof w->tmp, "%s/.%s.tmp%ld", w->dir, name, (long)getpid());
+    w->f = fopen(w->tmp, "wb");
+    if (!w->f) {
+        snprintf(err->msg, sizeof err->msg, "cannot create %.200s: %s", w->tmp, strerror(errno));
+        return GM_E_CALLBACK;
+    }
+    *sink = (gm_sink){file_write, w};
+    return GM_OK;
+}
+
+static gm_status dw_close(void *user, const char *name, int ok, gm_error *err)
+{
+    dir_writer *w = user;
+    (void)name;
+    int closed = fclose(w->f) == 0;
+    w->f = NULL;
+    if (!ok || !closed || rename(w->tmp, w->path) != 0) {
+        if (err && ok)
+            snprintf(err->msg, sizeof err->msg, "cannot write %.200s: %s", w->path,
+                     strerror(errno));
+        unlink(w->tmp);
+        return GM_E_CALLBACK;
+    }
+    return GM_OK;
+}
+
+static void summary(const cli_job *j, const gm_result_info *in, int initial_only)
+{
+    if (j->quiet)
+        return;
+    if (initial_only) {
+        printf("initial deformation %lldx%lld: residual %.2e, anchor rms %.3g, %.2f s -> %s\n",
+               (long long)in->width, (long long)in->height, in->deform_initial.residual,
+               in->deform_initial.anchor_rms, in->total_seconds, j->out_dir);
+        return;
+    }
+    const gm_metrics *m = &in->metrics;
+    printf("coverage %.3f, flips %.2f%%, constraint residual %.2e, fit mean %.2e, %zu mismatch "
+           "pair(s), %.2f s -> %s\n",
+           m->coverage, 100.0 * m->uv_flipped, m->constraint_residual, m->fit_mean, in->n_pairs,
+           in->total_seconds, j->out_dir);
+    for (size_t i = 0; i < in->n_warnings; i++)
+        fprintf(stderr, "geomask: warning: %s\n", in->warnings[i]);
+}
+
+int cli_job_run(cli_job *j, int initial_only)
+{
+    double load = 0;
+    int rc = cli_job_load(j, &load);
+    if (rc)
+        return rc;
+    if (cli_mkdirs(j->out_dir))
+        return CLI_EXIT_FAILED;
+    cli_progress bar;
+    cli_progress_init(&bar);
+    gm_progress pr = cli_progress_engine(&bar);
+    gm_job job = {j->mesh, j->image,     j->constraints, j->k, j->params,
+                  load,    initial_only, NULL,           NULL, NULL};
+    gm_result *r = NULL;
+    gm_error e;
+    gm_error_clear(&e);
+    gm_status st = gm_pipeline_run(&job, &pr, &r, &e);
+    if (st == GM_OK) {
+        dir_writer w = {j->out_dir, NULL, {0}, {0}};
+        gm_artifact_writer aw = {&w, dw_open, dw_close};
+        st = gm_pipeline_write(r, &job, &aw, &pr, &e);
+    }
+    cli_progress_done(&bar);
+    if (st != GM_OK) {
+        gm_result_free(r);
+        return cli_fail(initial_only ? "deform" : "run", st, &e);
+    }
+    json_t *rep = api_report_json(&job, r);
+    char *text = rep ? json_dumps(rep, JSON_INDENT(2) | JSON_REAL_PRECISION(10)) : NULL;
+    json_decref(rep);
+    char path[4096];
+    snprintf(path, sizeof path, "%s/report.json", j->out_dir);
+    rc = text ? cli_write_file(path, text, strlen(text)) : -1;
+    if (!text)
+        fprintf(stderr, "geomask: cannot render report.json\n");
+    free(text);
+    if (rc == 0 && j->preview_path && !initial_only && cli_preview(j->preview_path, &job, r, 640))
+        rc = -1;
+    if (rc == 0)
+        summary(j, gm_result_info_get(r), initial_only);
+    gm_result_free(r);
+    return rc == 0 ? CLI_EXIT_OK : CLI_EXIT_FAILED;
+}
+
+void cli_job_free(cli_job *j)
+{
+    gm_mesh_free(j->mesh);
+    gm_image_free(j->image);
+    free(j->constraints);
+}

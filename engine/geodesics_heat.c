@@ -1,0 +1,597 @@
+/*
+ * The heat method (Crane, Weischedel & Wardetzky, "Geodesics in Heat", ACM TOG 2013) for
+ * SPEC section 2, step 2, method "heat"; this file makes the per-surface state,
+ * geodesics_heat_solve.c the solves:
+ *   1. (M + t·Lc) u = δ_source       one backward-Euler step of heat flow;
+ *   2. X = −∇u / |∇u|                per triangle;
+ *   3. Lc φ = ∇·X                    φ is the distance up to an additive constant.
+ * Lc is the cotan Laplacian (the P1 stiffness matrix, positive semi-definite), M the lumped
+ * mass (a third of each triangle's area per corner), both of the intrinsic Delaunay
+ * triangulation on meshes (geodesics_idt.c: all weights >= 0, so u > 0 everywhere; on
+ * nefertiti_subdiv_200k the original triangulation gave u <= 0 at a fifth of the triangle
+ * corners and 5–68 % errors, 1.7 % after flipping). The factorizations are made once per
+ * surface (gmi_heat_prepare) and every call solves all its sources together, in batches
+ * bounded in memory. On surfaces with a boundary the heat step is the mean of the Neumann
+ * and the Dirichlet solutions, as the paper recommends; the Dirichlet system is the same
+ * matrix with a large penalty on the boundary diagonal, so all three systems share one
+ * pattern and one symbolic analysis. The Poisson system pins one vertex per connected
+ * component; vertices of other components than the source's get +INFINITY.
+ *
+ * Choices the paper leaves open, measured (bench/bench_geodesics.c, the tests):
+ *   - X comes from the gradient of log u, not of u: the same direction for the exact u, but
+ *     u falls by about e^(h/√t) across a triangle, so the piecewise-linear gradient of u is
+ *     biased, while log u is nearly linear there. On a 512² grid (interior source) the mean
+ *     error falls from 1.23 % to 0.45 % at t = h² and from 0.16 % to 0.066 % at t = 8h²;
+ *     on a 40K sphere from 0.20 % to 0.07 %. It is also immune to the underflow of |∇u|².
+ *   - u must stay in the double range over the whole surface. Backward Euler decays like
+ *     exp(−d/√t); the source is scaled so that u starts near 1e250 (the lumped mass bounds
+ *     the solution of this M-matrix system by source/mass), which leaves about 1260 units of
+ *     √t before 1e-300, and t is raised to (d_max / GMI_HEAT_MAX_DECAY)² when the surface is
+ *     larger, d_max an estimate of its geodesic diameter. The Cholesky solves of an M-matrix
+ *     add only positive terms, so tiny u keep their relative accuracy.
+ *   - t = heat_time · h², h the mean edge length: heat_time defaults to 1 on meshes (the
+ *     paper's t) and to GMI_HEAT_TIME_GRID on grids, where a larger t removes the lattice
+ *     anisotropy of the discrete heat kernel (1.2 % at t = h², 0.07 % at 8h²) at no cost on
+ *     a flat or gently bent sheet.
+ *   - The additive constant is fitted to the exact distances of the source's nearest
+ *     vertices (geodesics_heat_solve.c), not set by φ(source) = 0.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "geodesics_internal.h"
+
+/* ------------------------------------------------------------------ triangle geometry */
+
+/* Planar layout of a triangle: p0 = (0, 0), p1 = (l, 0), p2 = (x, y) with y > 0.
+ * Returns 0 for a degenerate triangle (sin of its largest angle below ~1e-12). */
+static int layout(const double *p0, const double *p1, const double *p2, double *lay)
+{
+    double e1[3], e2[3], n[3];
+    gmi_sub3(p1, p0, e1);
+    gmi_sub3(p2, p0, e2);
+    gmi_cross3(e1, e2, n);
+    double l2 = gmi_dot3(e1, e1), m2 = gmi_dot3(e2, e2), nn = gmi_dot3(n, n);
+    double d[3];
+    gmi_sub3(p2, p1, d);
+    double lmax = GMI_MAX(l2, GMI_MAX(m2, gmi_dot3(d, d)));
+    if (!(nn > 1e-24 * lmax * lmax))
+        return 0;
+    double l = sqrt(l2);
+    lay[0] = l;
+    lay[1] = gmi_dot3(e1, e2) / l;
+    lay[2] = sqrt(nn) / l;
+    return 1;
+}
+
+/* Triangle t of the heat triangulation: its vertices and layout; 0 when degenerate. */
+int gmi_heat_tri(const gm_geosurface *s, const gmi_heat_prep *hp, size_t t, int64_t *v, double *lay)
+{
+    if (s->kind == GMI_GEO_MESH) {
+        for (int c = 0; c < 3; c++) {
+            v[c] = hp->tv[3 * t + c];
+            lay[c] = hp->lay[3 * t + c];
+        }
+        return 1;
+    }
+    int64_t W = s->w, cell = (int64_t)(t / 2), i = cell % (W - 1), j = cell / (W - 1);
+    int64_t a = j * W + i;
+    v[0] = a;
+    if (t % 2 == 0) {
+        v[1] = a + 1;
+        v[2] = a + W + 1;
+    } else {
+        v[1] = a + W + 1;
+        v[2] = a + W;
+    }
+    return layout(s->xyz + 3 * v[0], s->xyz + 3 * v[1], s->xyz + 3 * v[2], lay);
+}
+
+size_t gmi_heat_tri_count(const gm_geosurface *s, const gmi_heat_prep *hp)
+{
+    return s->kind == GMI_GEO_MESH ? hp->nt : s->nt;
+}
+
+/* ------------------------------------------------------------------ assembly */
+
+static int64_t find_root(int32_t *parent, int64_t v)
+{
+    while (parent[v] != v) {
+        parent[v] = parent[parent[v]];
+        v = parent[v];
+    }
+    return v;
+}
+
+/* Mass, components (union-find over the non-degenerate triangles) and, for meshes, the
+ * kept triangles with their layouts. */
+static gm_status geometry(const gm_geosurface *s, gmi_heat_prep *hp, gm_error *err)
+{
+    size_t n = s->n;
+    hp->mass = gmi_calloc(n ? n : 1, sizeof *hp->mass);
+    hp->comp = gmi_malloc_array(n ? n : 1, sizeof *hp->comp);
+    if (!hp->mass || !hp->comp)
+        return gmi_error_nomem(err, "heat method mass");
+    if (s->kind == GMI_GEO_MESH) {
+        hp->tv = gmi_malloc_array(3 * (s->nt ? s->nt : 1), sizeof *hp->tv);
+        hp->lay = gmi_malloc_array(3 * (s->nt ? s->nt : 1), sizeof *hp->lay);
+        if (!hp->tv || !hp->lay)
+            return gmi_error_nomem(err, "heat method triangles");
+        size_t kept = 0;
+        for (size_t t = 0; t < s->nt; t++) {
+            const uint32_t *c = s->tri + 3 * t;
+            if (!layout(s->xyz + 3 * (size_t)c[0], s->xyz + 3 * (size_t)c[1],
+                        s->xyz + 3 * (size_t)c[2], hp->lay + 3 * kept))
+                continue;
+            memcpy(hp->tv + 3 * kept, c, 3 * sizeof *c);
+            kept++;
+        }
+        hp->nt = kept;
+        hp->bytes += kept * 3 * (sizeof(uint32_t) + sizeof(double));
+        gm_status st = gmi_idt(n, hp->tv, hp->lay, kept, s->xyz, GMI_IDT_MIN_SHARE,
+                               &hp->nondelaunay, &hp->flips, err);
+        if (st != GM_OK)
+            return st;
+        /* flips of non-Delaunay edges make no degenerate triangles; drop any rounding left */
+        size_t k2 = 0;
+        for (size_t t = 0; t < kept; t++) {
+            const double *l = hp->lay + 3 * t;
+            if (!(l[2] > 1e-12 * l[0]))
+                continue;
+            memmove(hp->tv + 3 * k2, hp->tv + 3 * t, 3 * sizeof *hp->tv);
+            memmove(hp->lay + 3 * k2, l, 3 * sizeof *l);
+            k2++;
+        }
+        hp->nt = k2;
+    }
+    int32_t *parent = hp->comp;
+    uint8_t *used = gmi_calloc(n ? n : 1, 1);
+    if (!used)
+        return gmi_error_nomem(err, "heat method components");
+    for (size_t v = 0; v < n; v++)
+        parent[v] = (int32_t)v;
+    size_t nt = gmi_heat_tri_count(s, hp);
+    for (size_t t = 0; t < nt; t++) {
+        int64_t v[3];
+        double lay[3], g[3][2];
+        if (!gmi_heat_tri(s, hp, t, v, lay))
+            continue;
+        double area = gmi_hat_gradients(lay, g);
+        for (int c = 0; c < 3; c++) {
+            hp->mass[v[c]] += area / 3.0;
+            used[v[c]] = 1;
+        }
+        int64_t r0 = find_root(parent, v[0]);
+        for (int c = 1; c < 3; c++) {
+            int64_t r = find_root(parent, v[c]);
+            if (r != r0) { /* the lower index becomes the root: deterministic */
+                if (r < r0) {
+                    parent[r0] = (int32_t)r;
+                    r0 = r;
+                } else {
+                    parent[r] = (int32_t)r0;
+                }
+            }
+        }
+    }
+    for (size_t v = 0; v < n; v++)
+        hp->comp[v] = used[v] ? (int32_t)find_root(parent, (int64_t)v) : -1;
+    /* vertices of degenerate triangles only (geodesics_heat_solve.c fills them) */
+    if (s->kind == GMI_GEO_MESH) {
+        memset(used, 0, n);
+        for (size_t x = 0; x < 3 * s->nt; x++)
+            used[s->tri[x]] = 1;
+        for (size_t v = 0; v < n; v++)
+            hp->orphans += used[v] && hp->comp[v] < 0;
+    } else {
+        for (size_t v = 0; v < n; v++)
+            hp->orphans += hp->comp[v] < 0;
+    }
+    gmi_free(used);
+    hp->bytes += n * (sizeof(double) + sizeof(int32_t));
+    return GM_OK;
+}
+
+/* The pattern of Lc over the grid: column v holds rows v−W−1, v−W, v−1, v (those that
+ * exist), sorted; the matrix starts with zero values. */
+static gm_status grid_pattern(const gm_geosurface *s, gmi_spmat **out, gm_error *err)
+{
+    int64_t W = s->w, H = s->h, n = W * H;
+    int64_t nnz = n + (W - 1) * H + W * (H - 1) + (W - 1) * (H - 1);
+    gm_status st = gmi_spmat_alloc(n, nnz, out, err);
+    if (st != GM_OK)
+        return st;
+    int64_t *cp, *ri;
+    double *x;
+    gmi_spmat_csc(*out, &cp, &ri, &x);
+    int64_t k = 0;
+    for (int64_t v = 0; v < n; v++) {
+        int64_t i = v % W, j = v / W;
+        cp[v] = k;
+        if (i > 0 && j > 0)
+            ri[k++] = v - W - 1;
+        if (j > 0)
+            ri[k++] = v - W;
+        if (i > 0)
+            ri[k++] = v - 1;
+        ri[k++] = v;
+    }
+    cp[n] = k;
+    memset(x, 0, (size_t)k * sizeof *x);
+    return GM_OK;
+}
+
+/* Position of entry (r, c), r <= c, in a sorted CSC column; -1 when absent. */
+static inline int64_t csc_find(const int64_t *cp, const int64_t *ri, int64_t r, int64_t c)
+{
+    int64_t lo = cp[c], hi = cp[c + 1] - 1;
+    while (lo <= hi) {
+        int64_t m = (lo + hi) / 2;
+        if (ri[m] == r)
+            return m;
+        if (ri[m] < r)
+            lo = m + 1;
+        else
+            hi = m - 1;
+    }
+    return -1;
+}
+
+/* Lc as a CSC matrix whose every column has its diagonal entry. */
+static gm_status stiffness(const gm_geosurface *s, const gmi_heat_prep *hp, gmi_spmat **out,
+                           gm_error *err)
+{
+    *out = NULL;
+    gm_status st;
+    size_t nt = gmi_heat_tri_count(s, hp);
+    if (s->kind == GMI_GEO_GRID) {
+        st = grid_pattern(s, out, err);
+    } else {
+        gmi_triplets tr;
+        st = gmi_triplets_init(&tr, (int64_t)s->n, 6 * nt + s->n, err);
+        for (size_t v = 0; v < s->n && st == GM_OK; v++)
+            st = gmi_triplets_add(&tr, (int64_t)v, (int64_t)v, 0.0);
+        for (size_t t = 0; t < nt && st == GM_OK; t++)
+            for (int a = 0; a < 3 && st == GM_OK; a++)
+                for (int b = a + 1; b < 3 && st == GM_OK; b++)
+                    st = gmi_triplets_add(&tr, hp->tv[3 * t + a], hp->tv[3 * t + b], 0.0);
+        if (st == GM_OK)
+            st = gmi_spmat_from_triplets(&tr, out, err);
+        else
+            gmi_error_nomem(err, "heat method matrix");
+        gmi_triplets_free(&tr);
+    }
+    if (st != GM_OK)
+        return st;
+    int64_t *cp, *ri;
+    double *x;
+    gmi_spmat_csc(*out, &cp, &ri, &x);
+    for (size_t t = 0; t < nt; t++) {
+        int64_t v[3];
+        double lay[3], g[3][2];
+        if (!gmi_heat_tri(s, hp, t, v, lay))
+            continue;
+        double area = gmi_hat_gradients(lay, g);
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++) {
+                if (v[a] > v[b])
+                    continue;
+                int64_t p = csc_find(cp, ri, v[a], v[b]);
+                if (GMI_NEVER(p < 0)) {
+                    gmi_spmat_free(*out);
+                    *out = NULL;
+                    return gmi_error(err, GM_E_INTERNAL, "heat method: entry outside pattern");
+                }
+                x[p] += area * (g[a][0] * g[b][0] + g[a][1] * g[b][1]);
+            }
+    }
+    return GM_OK;
+}
+
+/* ------------------------------------------------------------------ orderings */
+
+/* Nested dissection of the grid (the triangulated grid's 7-point stencil is cut by one
+ * row or column of nodes): parts first, separators last, small blocks in natural order. */
+static void grid_nd(int64_t W, int64_t i0, int64_t j0, int64_t w, int64_t h, int64_t *perm,
+                    int64_t *k)
+{
+    if (w <= 0 || h <= 0)
+        return;
+    if (w * h <= 64 || (w < 3 && h < 3)) {
+        for (int64_t j = 0; j < h; j++)
+            for (int64_t i = 0; i < w; i++)
+                perm[(*k)++] = (j0 + j) * W + i0 + i;
+        return;
+    }
+    if (w >= h) {
+        int64_t m = w / 2;
+        grid_nd(W, i0, j0, m, h, perm, k);
+        grid_nd(W, i0 + m + 1, j0, w - m - 1, h, perm, k);
+        for (int64_t j = 0; j < h; j++)
+            perm[(*k)++] = (j0 + j) * W + i0 + m;
+    } else {
+        int64_t m = h / 2;
+        grid_nd(W, i0, j0, w, m, perm, k);
+        grid_nd(W, i0, j0 + m + 1, w, h - m - 1, perm, k);
+        for (int64_t i = 0; i < w; i++)
+            perm[(*k)++] = (j0 + m) * W + i0 + i;
+    }
+}
+
+/* ------------------------------------------------------------------ extent */
+
+/* An estimate of the geodesic diameter. Grids: the diagonal of the longest row and column
+ * paths (exact for a flat or isometrically bent sheet). Meshes: two sweeps of fast marching
+ * per component (to the farthest vertex, then from it). */
+static gm_status extent(gm_geosurface *s, const gmi_heat_prep *hp, double *dmax, gm_error *err)
+{
+    *dmax = 0.0;
+    if (s->kind == GMI_GEO_GRID) {
+        double rmax = 0.0, cmax = 0.0;
+        for (int64_t j = 0; j < s->h; j++) {
+            double r = 0.0, d[3];
+            for (int64_t i = 0; i + 1 < s->w; i++) {
+                gmi_sub3(s->xyz + 3 * (j * s->w + i + 1), s->xyz + 3 * (j * s->w + i), d);
+                r += sqrt(gmi_dot3(d, d));
+            }
+            rmax = GMI_MAX(rmax, r);
+        }
+        for (int64_t i = 0; i < s->w; i++) {
+            double r = 0.0, d[3];
+            for (int64_t j = 0; j + 1 < s->h; j++) {
+                gmi_sub3(s->xyz + 3 * ((j + 1) * s->w + i), s->xyz + 3 * (j * s->w + i), d);
+                r += sqrt(gmi_dot3(d, d));
+            }
+            cmax = GMI_MAX(cmax, r);
+        }
+        *dmax = sqrt(rmax * rmax + cmax * cmax);
+        return GM_OK;
+    }
+    int own = !s->fmm;
+    gm_status st = gmi_fmm_prepare(s, err);
+    double *d = st == GM_OK ? gmi_malloc_array(s->n ? s->n : 1, sizeof *d) : NULL;
+    if (st == GM_OK && !d)
+        st = gmi_error_nomem(err, "heat method extent");
+    for (size_t r = 0; r < s->n && st == GM_OK; r++) {
+        if (hp->comp[r] != (int32_t)r)
+            continue; /* one pair of sweeps per component, from its root */
+        size_t from = r;
+        for (int sweep = 0; sweep < 2 && st == GM_OK; sweep++) {
+            gm_geosource src = {.vertex = (int64_t)from};
+            if ((st = gmi_fmm_single(s, &src, d, err)) != GM_OK)
+                break;
+            size_t far = from;
+            for (size_t u = 0; u < s->n; u++)
+                if (d[u] < GMI_INF && d[u] > d[far])
+                    far = u;
+            from = far;
+            if (sweep == 1)
+                *dmax = GMI_MAX(*dmax, d[far]);
+        }
+    }
+    gmi_free(d);
+    if (own) {
+        gmi_fmm_free(s->fmm);
+        s->fmm = NULL;
+    }
+    return st;
+}
+
+/* ------------------------------------------------------------------ prepare */
+
+typedef struct bg_call {
+    int op; /* 0 analyse, 1 factor, 2 solve */
+    const gmi_spmat *a;
+    const int64_t *perm;
+    int ordering;
+    gmi_symbolic *sym;
+    gmi_factor *f;
+    /* solve: x = f⁻¹ b */
+    const gmi_factor *sf;
+    size_t nrhs;
+    const double *b;
+    double *x;
+    gm_error *err;
+} bg_call;
+
+static gm_status bg_work(gmi_geo_par *par, void *ctx, int worker)
+{
+    (void)par;
+    (void)worker;
+    bg_call *c = ctx;
+    if (c->op == 0)
+        return gmi_symbolic_create(c->a, c->perm, (gmi_ordering)c->ordering, 1, &c->sym, NULL,
+                                   c->err);
+    if (c->op == 1)
+        return gmi_factor_create(c->sym, c->a, &c->f, c->err);
+    return gmi_factor_solve(c->sf, c->nrhs, c->b, c->x, c->err);
+}
+
+/* Run one library call on a thread while the calling thread keeps reporting f0..f1. A
+ * cancellation waits for the call to end (CHOLMOD cannot be interrupted), then frees. */
+static gm_status background(bg_call *c, gmi_ticker *ticker, double f0, double f1)
+{
+    gmi_geo_par par = {.fn = bg_work,
+                       .ctx = c,
+                       .threads = 1,
+                       .ticker = ticker,
+                       .f0 = f0,
+                       .f1 = f1,
+                       .total = 1.0,
+                       .background = 1};
+    gm_status st = gmi_geo_run(&par);
+    if (st == GM_E_CANCELED) {
+        gmi_factor_free(c->f);
+        c->f = NULL;
+        if (c->op == 0) {
+            gmi_symbolic_free(c->sym);
+            c->sym = NULL;
+        }
+    }
+    return st;
+}
+
+/* Factor the three systems from Lc (values kept in kval) and the mass. */
+static gm_status factor_all(gm_geosurface *s, gmi_heat_prep *hp, gmi_spmat *a, gmi_ticker *ticker,
+                            double f0, double f1, gm_error *err)
+{
+    int64_t *cp, *ri;
+    double *x;
+    gmi_spmat_csc(a, &cp, &ri, &x);
+    size_t n = s->n, nnz = (size_t)cp[n];
+    double *kval = gmi_malloc_array(nnz ? nnz : 1, sizeof *kval);
+    uint8_t *bnd = gmi_calloc(n ? n : 1, 1);
+    int64_t *perm = NULL;
+    bg_call c = {.err = err};
+    gm_status st = GM_OK;
+    if (!kval || !bnd)
+        st = gmi_error_nomem(err, "heat method values");
+    if (st == GM_OK && s->kind == GMI_GEO_GRID) {
+        perm = gmi_malloc_array(n, sizeof *perm);
+        if (!perm)
+            st = gmi_error_nomem(err, "heat method ordering");
+        int64_t k = 0;
+        if (perm)
+            grid_nd(s->w, 0, 0, s->w, s->h, perm, &k);
+    }
+    if (st != GM_OK)
+        goto done;
+    memcpy(kval, x, nnz * sizeof *x);
+    int any_bnd = 0;
+    if (s->kind == GMI_GEO_GRID) {
+        for (int64_t j = 0; j < s->h; j++)
+            for (int64_t i = 0; i < s->w; i++)
+                if (i == 0 || j == 0 || i == s->w - 1 || j == s->h - 1)
+                    bnd[j * s->w + i] = 1;
+        any_bnd = 1;
+    } else {
+        for (size_t e = 0; e < 3 * s->nt; e++)
+            if (s->next[e] == e) {
+                bnd[s->tri[e - e % 3 + (e % 3 + 1) % 3]] = 1;
+                bnd[s->tri[e - e % 3 + (e % 3 + 2) % 3]] = 1;
+                any_bnd = 1;
+            }
+    }
+    /* heat, Neumann: M + t Lc (isolated vertices: identity rows) */
+    for (size_t p = 0; p < nnz; p++)
+        x[p] = hp->t * kval[p];
+    for (size_t v = 0; v < n; v++)
+        x[cp[v + 1] - 1] += hp->comp[v] < 0 ? 1.0 : hp->mass[v];
+    double span = f1 - f0;
+    c.op = 0;
+    c.a = a;
+    c.perm = perm;
+    c.ordering = GMI_ORDER_METIS;
+    if ((st = background(&c, ticker, f0, f0 + 0.15 * span)) != GM_OK)
+        goto done;
+    c.op = 1;
+    if ((st = background(&c, ticker, f0 + 0.15 * span, f0 + 0.45 * span)) != GM_OK)
+        goto done;
+    hp->fn = c.f;
+    c.f = NULL;
+    if (any_bnd) {
+        /* Dirichlet: boundary values held at ~1e-14 of their neighbours' */
+        for (size_t v = 0; v < n; v++)
+            if (bnd[v] && hp->comp[v] >= 0)
+                x[cp[v + 1] - 1] *= 1e14;
+        if ((st = background(&c, ticker, f0 + 0.45 * span, f0 + 0.7 * span)) != GM_OK)
+            goto done;
+        hp->fd = c.f;
+        c.f = NULL;
+    }
+    /* Poisson: Lc with the root of each component pinned */
+    memcpy(x, kval, nnz * sizeof *x);
+    for (size_t v = 0; v < n; v++) {
+        double *dg = &x[cp[v + 1] - 1];
+        if (hp->comp[v] < 0)
+            *dg = 1.0;
+        else if (hp->comp[v] == (int32_t)v)
+            *dg += *dg > 0.0 ? *dg : 1.0;
+    }
+    if ((st = background(&c, ticker, f0 + 0.7 * span, f1)) != GM_OK)
+        goto done;
+    hp->fp = c.f;
+    c.f = NULL;
+    hp->bytes += gmi_factor_bytes(hp->fn) + gmi_factor_bytes(hp->fp) +
+                 (hp->fd ? gmi_factor_bytes(hp->fd) : 0);
+done:
+    gmi_symbolic_free(c.sym);
+    gmi_free(kval);
+    gmi_free(bnd);
+    gmi_free(perm);
+    return st;
+}
+
+gm_status gmi_heat_prepare(gm_geosurface *s, gmi_ticker *ticker, double f0, double f1,
+                           gm_error *err)
+{
+    if (s->heat)
+        return GM_OK;
+    gm_status st = GM_OK;
+    if (s->kind == GMI_GEO_MESH && (st = gmi_geo_build_next(s, err)) != GM_OK)
+        return st;
+    gmi_heat_prep *hp = gmi_calloc(1, sizeof *hp);
+    if (!hp)
+        return gmi_error_nomem(err, "heat method");
+    hp->bytes = sizeof *hp;
+    gmi_spmat *a = NULL;
+    double span = f1 - f0;
+    if ((st = geometry(s, hp, err)) != GM_OK)
+        goto fail;
+    if ((st = extent(s, hp, &hp->dmax, err)) != GM_OK)
+        goto fail;
+    if ((st = gmi_tick(ticker, f0 + 0.05 * span)) != GM_OK)
+        goto fail;
+    double h = s->mean_edge, t = s->params.heat_time * h * h;
+    double tmin = hp->dmax / GMI_HEAT_MAX_DECAY;
+    hp->t = GMI_MAX(t, tmin * tmin);
+    if (!(hp->t > 0.0)) {
+        st = gmi_error(err, GM_E_TOPOLOGY, "heat method: the surface has no area");
+        goto fail;
+    }
+    if ((st = stiffness(s, hp, &a, err)) != GM_OK)
+        goto fail;
+    if ((st = gmi_tick(ticker, f0 + 0.1 * span)) != GM_OK)
+        goto fail;
+    if ((st = factor_all(s, hp, a, ticker, f0 + 0.1 * span, f1, err)) != GM_OK)
+        goto fail;
+    gmi_spmat_free(a);
+    s->heat = hp;
+    return GM_OK;
+fail:
+    gmi_spmat_free(a);
+    gmi_heat_free(hp);
+    return st;
+}
+
+void gmi_heat_free(gmi_heat_prep *hp)
+{
+    if (!hp)
+        return;
+    gmi_factor_free(hp->fn);
+    gmi_factor_free(hp->fd);
+    gmi_factor_free(hp->fp);
+    gmi_free(hp->mass);
+    gmi_free(hp->comp);
+    gmi_free(hp->tv);
+    gmi_free(hp->lay);
+    gmi_free(hp);
+}
+
+size_t gmi_heat_bytes(const gmi_heat_prep *hp)
+{
+    return hp ? hp->bytes : 0;
+}
+
+double gmi_heat_time(const gmi_heat_prep *hp)
+{
+    return hp ? hp->t : 0.0;
+}
+
+/* A solve on a thread while the calling thread reports (see background()). */
+gm_status gmi_heat_solve_bg(const gmi_factor *f, size_t nrhs, const double *b, double *x,
+                            gmi_ticker *ticker, double f0, double f1, gm_error *err)
+{
+    bg_call c = {.op = 2, .sf = f, .nrhs = nrhs, .b = b, .x = x, .err = err};
+    return background(&c, ticker, f0, f1);
+}

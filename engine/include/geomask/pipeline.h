@@ -1,0 +1,193 @@
+/*
+ * The whole method (SPEC section 2) as one call, over parsed inputs in memory:
+ *   deform_initial   thin-plate (or paper) deformation of the image grid onto the k
+ *                    constraints                                         (grid.h)
+ *   geodesics_mesh   distances from the constraint vertices over the mesh, taken from the
+ *                    caller's field cache when present                   (geodesics.h)
+ *   geodesics_image  distances from the constraint pixels over the initial surface
+ *   matching         mismatch detection, exact matching, subpixel refinement (match.h)
+ *   deform_final     the deformation onto constraints (ω) and matches (σ)
+ *   uv               texture coordinates and the harmonic fill           (uv.h)
+ * then the metrics of SPEC section 3 (metrics.h). Artifacts are written afterwards, through
+ * caller-supplied sinks (gm_pipeline_write); report.json is the caller's (api/ renders it
+ * from gm_result_info), because the engine has no JSON.
+ *
+ * Reusable state — the per-mesh gm_geosurface, the per-size gm_grid and the distance-field
+ * cache — is passed in by the caller (the daemon keeps it across jobs); anything not passed
+ * is made for the run and freed with it.
+ */
+#ifndef GM_PIPELINE_H
+#define GM_PIPELINE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "constraints.h"
+#include "geodesics.h"
+#include "grid.h"
+#include "image.h"
+#include "match.h"
+#include "mesh.h"
+#include "metrics.h"
+#include "progress.h"
+#include "sink.h"
+#include "status.h"
+#include "uv.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Artifacts (SPEC section 4); `outputs` is a mask of these. */
+enum {
+    GM_OUTPUT_SURFACE = 1 << 0,      /* surface.ply */
+    GM_OUTPUT_INITIAL = 1 << 1,      /* initial.ply */
+    GM_OUTPUT_TEXTURED_OBJ = 1 << 2, /* textured.obj + textured.mtl + texture.png */
+    GM_OUTPUT_TEXTURED_PLY = 1 << 3, /* textured.ply (+ texture.png) */
+    GM_OUTPUT_REPORT = 1 << 4,       /* report.json (written by the caller) */
+    GM_OUTPUT_ALL = (1 << 5) - 1
+};
+
+/* The file name of one output bit ("surface.ply", ...); NULL for an unknown bit. */
+const char *gm_output_name(unsigned bit);
+/* Parse an artifact name ("surface.ply", "textured.obj", ..., also "textured.mtl" and
+ * "texture.png" which map to their owner); 0 on success, -1 unknown. */
+int gm_output_parse(const char *name, unsigned *bit);
+
+/* SPEC section 1 parameters. gm_params_init gives the defaults in brackets. */
+typedef struct gm_params {
+    gm_smoothness smoothness;     /* [thin_plate] */
+    double omega;                 /* [1.0] weight of the k user constraints, final solve */
+    double sigma;                 /* [1.0] weight of the matches; 0 = the initial surface */
+    double threshold;             /* [0.01] TH = threshold × diag × k */
+    double mismatch_ratio[2];     /* [0.8, 1.25] */
+    gm_geodesic_params geodesics; /* method and its parameters (same on both surfaces) */
+    int subpixel;                 /* [1] */
+    gm_uv_fill uv_fill;           /* [harmonic] */
+    unsigned outputs;             /* [GM_OUTPUT_ALL] */
+    int threads;                  /* [0 = online cores] for the parallel stages */
+    int image_step;               /* [0] image geodesics measured on every n-th grid node and
+                                     interpolated (1 = every node); 0 = automatic, about
+                                     256 × 256 measured nodes (512² → 2, 1024² → 4); the
+                                     uv error moved by < 0.1 px up to step 4 (test_truth) */
+    int keep_outliers;            /* [0] 0: drop outlier constraints (see gm_outlier);
+                                     1: keep them and only report them */
+} gm_params;
+
+void gm_params_init(gm_params *p);
+/* Range checks with a message naming the parameter (GM_E_INVALID_ARG). */
+gm_status gm_params_check(const gm_params *p, gm_error *err);
+
+/* A per-mesh distance-field cache kept by the caller (SPEC section 2: fields are cached
+ * per mesh content hash, method, method parameters and source vertex). */
+typedef struct gm_field_cache {
+    void *user;
+    /* Copy the field for `key` (key->count floats) into `field`; return 1 when found and
+     * valid, 0 otherwise. Called from the pipeline's thread. */
+    int (*load)(void *user, const gm_geofield_header *key, float *field);
+    /* Offer a freshly computed field (the cache's failures are its own business). */
+    void (*store)(void *user, const gm_geofield_header *key, const float *field);
+} gm_field_cache;
+
+/*
+ * An outlier constraint: its mesh geodesic distances to the other constraints disagree
+ * with its image distances by more than 2× (relative to the median ratio of all pairs) for
+ * more than half of them — typically a vertex picked through the mesh, on its far side.
+ * Beyond the SPEC: such a constraint folds the initial surface through the mesh and ruins
+ * the matching around it, so by default it is dropped (not used in any stage) and
+ * reported; keep_outliers keeps it.
+ */
+typedef struct gm_outlier {
+    size_t index; /* in the job's constraint list */
+    int64_t vertex;
+    size_t disagreeing;  /* constraints it disagrees with */
+    size_t compared;     /* constraints it was compared with */
+    double median_ratio; /* its median (mesh / image distance) relative to all pairs' */
+    int dropped;
+} gm_outlier;
+
+typedef struct gm_job {
+    const gm_mesh *mesh;
+    const gm_image *image;
+    const gm_constraint *constraints;
+    size_t k;
+    gm_params params;
+    double load_seconds; /* the caller's parse time, reported as stage "load" */
+    int initial_only;    /* stop after deform_initial (geomask deform) */
+    /* optional reusable state; NULL = made for this run */
+    gm_geosurface *mesh_surface; /* from gm_geosurface_from_mesh(mesh, &params.geodesics) */
+    const gm_grid *grid;         /* for the image's width × height */
+    const gm_field_cache *cache; /* mesh distance fields */
+} gm_job;
+
+typedef struct gm_result gm_result;
+
+/* What a report needs (api/ renders it as report.json). Pointers stay valid while the
+ * result lives. */
+typedef struct gm_result_info {
+    double seconds[GM_STAGE_COUNT]; /* per stage; write is filled by gm_pipeline_write */
+    double total_seconds;
+    int64_t width, height, pixels;
+    int64_t vertices, faces, triangles;
+    int64_t k;          /* constraints in use (given minus dropped outliers) */
+    int64_t k_given;    /* constraints given */
+    int64_t candidates; /* vertices to match (in a face, not a constraint) */
+    int64_t matched, unmatched, filled, without_uv;
+    double diag;          /* mesh bounding-box diagonal */
+    double threshold_abs; /* TH */
+    gm_deform_stats deform_initial, deform_final;
+    gm_grid_stats grid; /* analysis figures (0 when the grid was reused) */
+    int grid_reused, mesh_surface_reused;
+    double geodesics_mesh_prepare_seconds, geodesics_image_prepare_seconds;
+    int64_t image_step; /* grid step the image geodesics were measured on */
+    size_t cache_hits, cache_misses;
+    size_t match_walk_exact; /* queries the greedy walk already answered */
+    double match_build_seconds, match_query_seconds, match_subpixel_seconds;
+    size_t n_outliers;
+    const gm_outlier *outliers;
+    size_t n_pairs;
+    const uint32_t *pairs; /* 2 × n_pairs flagged pairs (indices among those in use) */
+    const double *ratio;   /* k × k r_ab */
+    gm_metrics metrics;
+    size_t n_warnings;
+    const char *const *warnings;
+} gm_result_info;
+
+/*
+ * Run the method. On GM_OK *out holds the result (free with gm_result_free). Errors:
+ * GM_E_INVALID_ARG (constraints or parameters; element names the constraint), GM_E_LIMIT,
+ * GM_E_SOLVER, GM_E_CANCELED (everything freed), GM_E_NOMEM.
+ */
+gm_status gm_pipeline_run(const gm_job *job, const gm_progress *progress, gm_result **out,
+                          gm_error *err);
+void gm_result_free(gm_result *r);
+
+const gm_result_info *gm_result_info_get(const gm_result *r);
+/* Final / initial surface: 3 doubles per node j·W + i (final is NULL with initial_only). */
+const double *gm_result_surface(const gm_result *r);
+const double *gm_result_initial(const gm_result *r);
+/* Per vertex: matched pixel (2 doubles, NaN when none; constraints carry their pixel),
+ * uv (2 doubles), uv state (0 none, 1 matched or constraint, 2 filled). */
+const double *gm_result_pixels(const gm_result *r);
+const double *gm_result_uv(const gm_result *r);
+const uint8_t *gm_result_uv_state(const gm_result *r);
+
+/* Where gm_pipeline_write puts the files: one sink per artifact name. */
+typedef struct gm_artifact_writer {
+    void *user;
+    /* Open `name` ("surface.ply", "textured.obj", "textured.mtl", "texture.png", ...). */
+    gm_status (*open)(void *user, const char *name, gm_sink *sink, gm_error *err);
+    /* Finish `name`; ok = 0 when writing failed (the writer should discard the file). */
+    gm_status (*close)(void *user, const char *name, int ok, gm_error *err);
+} gm_artifact_writer;
+
+/* Write the artifacts selected by job->params.outputs (except report.json) and record the
+ * write stage's seconds in the result. Reports progress on GM_STAGE_WRITE. */
+gm_status gm_pipeline_write(gm_result *r, const gm_job *job, const gm_artifact_writer *w,
+                            const gm_progress *progress, gm_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

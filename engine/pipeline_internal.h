@@ -1,0 +1,18 @@
+/* Pipeline internals shared by its files. */
+#ifndef GM_PIPELINE_INTERNAL_H
+#define GM_PIPELINE_INTERNAL_H
+
+#include <geomask/geodesics.h>
+#include <geomask/metrics.h>
+#include <geomask/progress.h>
+
+/*
+ * Distances from k pixel sources over the w × h grid surface xyz, measured on every
+ * `step`-th node (1 = all) and interpolated (see pipeline_grid_geodesics.c). out holds
+ * k × w·h floats, source-major. Progress on GM_STAGE_GEODESICS_IMAGE.
+ */
+gm_status gmi_grid_geodesics(int64_t w, int64_t h, const double *xyz, const gm_geodesic_params *gp,
+                             int64_t step, const gm_geosource *src, size_t k, float *out,
+                             double *prepare_seconds, const gm_progress *progress, gm_error *err);
+
+#endif

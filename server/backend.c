@@ -1,0 +1,269 @@
+/* The route handlers' backend (backend.h): store + blobs + caches + workers. */
+#include "backend.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "api_problem.h"
+#include "log.h"
+
+static api_bstatus map(srv_status st, const srv_error *se, gm_error *err)
+{
+    if (err && se && st != SRV_OK)
+        snprintf(err->msg, sizeof err->msg, "%s", se->msg);
+    switch (st) {
+    case SRV_OK:
+        return API_B_OK;
+    case SRV_E_NOTFOUND:
+        return API_B_NOT_FOUND;
+    case SRV_E_CONFLICT:
+        return API_B_CONFLICT;
+    case SRV_E_LIMIT:
+        return API_B_QUEUE_FULL;
+    case SRV_E_QUOTA:
+        return API_B_QUOTA;
+    case SRV_E_MISMATCH:
+        return API_B_IDEMPOTENCY;
+    case SRV_E_NOMEM:
+        return API_B_UNAVAILABLE;
+    default:
+        return API_B_ERROR;
+    }
+}
+
+static api_bstatus find(void *self, int image, const char *id, api_upload *out, gm_error *err)
+{
+    srv_backend *b = self;
+    srv_error se;
+    return map(store_upload_get(b->st, image, id, out, &se), &se, err);
+}
+
+static api_bstatus mesh_find(void *self, const char *id, api_upload *out, gm_error *err)
+{
+    return find(self, 0, id, out, err);
+}
+
+static api_bstatus image_find(void *self, const char *id, api_upload *out, gm_error *err)
+{
+    return find(self, 1, id, out, err);
+}
+
+static const char *upload_media_type(int image, const char *format)
+{
+    if (image)
+        return !strcmp(format, "jpeg") ? "image/jpeg" : "image/png";
+    return !strcmp(format, "obj") ? "model/obj" : "application/octet-stream";
+}
+
+/* Bytes first (temp + rename), then the row: a crash between leaves an unreferenced blob,
+ * never a row without its bytes. */
+static api_bstatus put(void *self, int image, const void *data, size_t size, const api_upload *meta,
+                       int *created, api_upload *out, gm_error *err)
+{
+    srv_backend *b = self;
+    srv_error se;
+    char hex[65];
+    srv_status st = blobs_put(b->b, data, size, hex, &se);
+    if (st == SRV_OK && strcmp(hex, meta->id) != 0)
+        st = srv_fail(&se, SRV_E_IO, "digest changed while storing");
+    if (st == SRV_OK) {
+        st = store_upload_put(b->st, image, meta, upload_media_type(image, meta->format),
+                              srv_now_ms(), created, &se);
+        api_upload known;
+        srv_error e2;
+        /* the row failed: drop the bytes unless a row (another upload) holds them */
+        if (st != SRV_OK && store_upload_get(b->st, image, meta->id, &known, &e2) != SRV_OK) {
+            char path[1200];
+            blobs_path(b->b, meta->id, path, sizeof path);
+            unlink(path);
+        } else if (st != SRV_OK) {
+            api_upload_free(&known);
+        }
+    }
+    if (st == SRV_OK)
+        st = store_upload_get(b->st, image, meta->id, out, &se);
+    if (st == SRV_OK) {
+        srv_metrics_upload(b->m, image, *created, size);
+        SRV_INFO(image ? "image stored" : "mesh stored", "id=%.16s bytes=%zu new=%d", meta->id,
+                 size, *created);
+    }
+    return map(st, &se, err);
+}
+
+static api_bstatus mesh_put(void *self, const void *data, size_t size, const api_upload *meta,
+                            int *created, api_upload *out, gm_error *err)
+{
+    return put(self, 0, data, size, meta, created, out, err);
+}
+
+static api_bstatus image_put(void *self, const void *data, size_t size, const api_upload *meta,
+                             int *created, api_upload *out, gm_error *err)
+{
+    return put(self, 1, data, size, meta, created, out, err);
+}
+
+static api_bstatus mesh_acquire(void *self, const char *id, const gm_mesh **mesh, void **ref,
+                                gm_error *err)
+{
+    srv_backend *b = self;
+    srv_error se;
+    int hit;
+    srv_lru_entry *e = NULL;
+    srv_status st = srv_cache_mesh(b->cache, id, mesh, &e, &hit, &se);
+    *ref = e;
+    return map(st, &se, err);
+}
+
+static void mesh_release(void *self, void *ref)
+{
+    srv_backend *b = self;
+    srv_cache_release(b->cache, ref);
+}
+
+/* The row, with the live stage/progress when the job runs here (fresher than the row,
+ * which is persisted every heartbeat). */
+static void overlay(srv_backend *b, api_job_row *row)
+{
+    srv_live live;
+    if (!strcmp(row->status, "running") && srv_workers_live(b->workers, row->seq, &live) &&
+        live.rev > row->rev) {
+        snprintf(row->stage, sizeof row->stage, "%s", live.stage);
+        row->progress = live.progress;
+        row->rev = live.rev;
+    }
+}
+
+static api_bstatus job_create(void *self, const api_job_new *in, api_job_row *out, int *replayed,
+                              gm_error *err)
+{
+    srv_backend *b = self;
+    if (atomic_load(&b->shutting_down)) {
+        memset(out, 0, sizeof *out);
+        if (err)
+            snprintf(err->msg, sizeof err->msg, "the daemon is shutting down");
+        return API_B_UNAVAILABLE;
+    }
+    char id[40] = "j";
+    if (srv_random_hex(id + 1, 10)) {
+        memset(out, 0, sizeof *out);
+        return API_B_ERROR;
+    }
+    store_limits lim = {b->cfg->max_queue, b->cfg->max_jobs_per_key, b->cfg->max_attempts};
+    srv_error se;
+    srv_status st =
+        store_job_create(b->st, in, id, &lim, srv_now_ms(), srv_now_us(), out, replayed, &se);
+    if (st == SRV_OK && !*replayed) {
+        srv_workers_notify(b->workers);
+        SRV_INFO("job queued", "job=%s mesh=%.16s image=%.16s k=%zu owner=%s", out->id, in->mesh,
+                 in->image, in->k, in->owner[0] ? in->owner : "-");
+    }
+    if (st == SRV_OK)
+        overlay(b, out);
+    return map(st, &se, err);
+}
+
+static api_bstatus job_get(void *self, const char *id, const char *owner, api_job_row *out,
+                           gm_error *err)
+{
+    srv_backend *b = self;
+    srv_error se;
+    srv_status st = store_job_get(b->st, id, owner, out, &se);
+    if (st == SRV_OK)
+        overlay(b, out);
+    return map(st, &se, err);
+}
+
+static api_bstatus job_list(void *self, const api_job_filter *f, api_job_row *rows, size_t cap,
+                            size_t *n, int64_t *next_before, gm_error *err)
+{
+    srv_backend *b = self;
+    srv_error se;
+    srv_status st = store_job_list(b->st, f, rows, cap, n, next_before, &se);
+    for (size_t i = 0; st == SRV_OK && i < *n; i++)
+        overlay(b, &rows[i]);
+    return map(st, &se, err);
+}
+
+static api_bstatus job_cancel(void *self, const char *id, const char *owner, api_job_row *out,
+                              gm_error *err)
+{
+    srv_backend *b = self;
+    srv_error se;
+    int running = 0;
+    char *text = api_problem_text(API_P_CANCELED, "canceled on request", "");
+    srv_status st =
+        store_job_cancel(b->st, id, owner, srv_now_ms(), srv_now_us(), text, out, &running, &se);
+    free(text);
+    if (st == SRV_OK) {
+        if (running)
+            srv_workers_cancel(b->workers, out->seq);
+        srv_hub_publish(b->hub, out->id, out->rev);
+        SRV_INFO("job cancel", "job=%s was=%s", out->id, running ? "running" : out->status);
+        overlay(b, out);
+    }
+    return map(st, &se, err);
+}
+
+static api_bstatus artifact_open(void *self, const char *job, const char *owner, const char *name,
+                                 api_artifact *out, int *fd, gm_error *err)
+{
+    srv_backend *b = self;
+    srv_error se;
+    api_job_row row;
+    srv_status st = store_job_get(b->st, job, owner, &row, &se);
+    if (st != SRV_OK)
+        return map(st, &se, err);
+    st = srv_fail(&se, SRV_E_NOTFOUND, "job %s has no artifact %.40s%s", job, name,
+                  strcmp(row.status, "succeeded") ? " (it has not succeeded)" : "");
+    for (size_t i = 0; i < row.n_artifacts; i++)
+        if (!strcmp(row.artifacts[i].name, name)) {
+            *out = row.artifacts[i];
+            uint64_t size = 0;
+            st = blobs_open_read(b->b, out->sha256, fd, &size, &se);
+            if (st == SRV_OK && (int64_t)size != out->size) {
+                close(*fd);
+                st = srv_fail(&se, SRV_E_IO, "artifact %s has the wrong size", name);
+            }
+            break;
+        }
+    api_job_row_free(&row);
+    return map(st, &se, err);
+}
+
+static int ready(void *self, char *why, size_t cap)
+{
+    srv_backend *b = self;
+    srv_error se;
+    if (atomic_load(&b->shutting_down)) {
+        snprintf(why, cap, "shutting down");
+        return 0;
+    }
+    if (store_ping(b->st, &se) != SRV_OK) {
+        snprintf(why, cap, "database: %s", se.msg);
+        return 0;
+    }
+    return 1;
+}
+
+static char *metrics(void *self)
+{
+    srv_backend *b = self;
+    srv_gauges g;
+    memset(&g, 0, sizeof g);
+    store_job_counts(b->st, g.jobs, NULL);
+    g.running_here = srv_workers_running(b->workers);
+    g.waiting_requests = (int64_t)srv_hub_waiting(b->hub);
+    g.upload_bytes_inflight = atomic_load(&b->inflight);
+    g.workers = b->cfg->workers;
+    srv_cache_stats(b->cache, g.cache_bytes, g.cache_entries);
+    return srv_metrics_render(b->m, &g);
+}
+
+api_backend srv_backend_api(srv_backend *b)
+{
+    return (api_backend){b,          mesh_find,     mesh_put,   mesh_acquire, mesh_release,
+                         image_find, image_put,     job_create, job_get,      job_list,
+                         job_cancel, artifact_open, ready,      metrics};
+}

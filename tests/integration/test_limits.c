@@ -1,0 +1,148 @@
+/*
+ * Limits are answered, never crashed on: the queue length (503 + Retry-After), bodies held
+ * in memory at once (503), connections per client address, idle connections (timeout),
+ * oversized headers (431).
+ */
+#include <arpa/inet.h>
+#include <poll.h>
+
+#include "gmd.h"
+
+static gmd d;
+static gmd_case big;
+
+static void test_start(void)
+{
+    gmd_fresh_dir(&d, "limits");
+    CHECK(gmd_case_make(160, 1800, 8, 41, &big) == 0);
+    const char *args[] = {"--workers",
+                          "1",
+                          "--max-queue",
+                          "2",
+                          "--per-ip-limit",
+                          "4",
+                          "--connection-timeout",
+                          "1",
+                          "--max-upload-inflight",
+                          "150k",
+                          "--max-body-mesh",
+                          "1M",
+                          NULL};
+    CHECK(gmd_start(&d, args) == 0);
+    CHECK(gmd_case_upload(&d, &big) == 0);
+}
+
+static void test_queue_full(void)
+{
+    char ids[3][40];
+    for (int i = 0; i < 3; i++) {
+        char *body = gmd_job_body(&big, 0, gmd_other_vertex(&big, 0, i + 1), NULL);
+        CHECK_EQ_INT(gmd_submit(&d, body, ids[i]), 202);
+        free(body);
+        if (i == 0) /* the first one runs, the next two fill the queue */
+            CHECK(gmd_wait_status(&d, ids[0], "running") == 0);
+    }
+    char *body = gmd_job_body(&big, 0, gmd_other_vertex(&big, 0, 9), NULL);
+    gmd_resp r;
+    gmd_request(&d, "POST", "/v1/jobs", body, strlen(body), &r);
+    free(body);
+    CHECK_EQ_INT(r.status, 503);
+    char ra[16], type[96];
+    CHECK(gmd_header(&r, "Retry-After", ra, sizeof ra) && strtol(ra, NULL, 10) > 0);
+    CHECK_STR_EQ(gmd_problem_type(&r, type, sizeof type), "urn:geomask:problem:queue-full");
+    gmd_resp_free(&r);
+    for (int i = 2; i >= 0; i--) {
+        char path[128];
+        snprintf(path, sizeof path, "/v1/jobs/%s/cancel", ids[i]);
+        gmd_request(&d, "POST", path, NULL, 0, &r);
+        CHECK_EQ_INT(r.status, 202);
+        gmd_resp_free(&r);
+    }
+}
+
+static void test_inflight_bodies(void)
+{
+    /* 200 kB is under max_body_mesh but over max_upload_inflight (150 kB) */
+    size_t n = 200 * 1024;
+    char *body = malloc(n);
+    memset(body, '#', n);
+    gmd_resp r;
+    gmd_request(&d, "POST", "/v1/meshes", body, n, &r);
+    CHECK_EQ_INT(r.status, 503);
+    char ra[16];
+    CHECK(gmd_header(&r, "Retry-After", ra, sizeof ra) != NULL);
+    gmd_resp_free(&r);
+    free(body);
+}
+
+static int dial(void)
+{
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    struct sockaddr_in a;
+    memset(&a, 0, sizeof a);
+    a.sin_family = AF_INET;
+    a.sin_port = htons((uint16_t)d.port);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (fd >= 0 && connect(fd, (struct sockaddr *)&a, sizeof a) != 0) {
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+/* 1 when the server closed the connection within ms milliseconds. */
+static int closed_within(int fd, int ms)
+{
+    struct pollfd p = {fd, POLLIN, 0};
+    if (poll(&p, 1, ms) <= 0)
+        return 0;
+    char b;
+    return recv(fd, &b, 1, 0) <= 0;
+}
+
+static void test_connections(void)
+{
+    int fds[6];
+    for (int i = 0; i < 6; i++)
+        fds[i] = dial();
+    /* per_ip_limit 4: the fifth and sixth are dropped at once */
+    int dropped = 0;
+    for (int i = 0; i < 6; i++)
+        dropped += fds[i] >= 0 && closed_within(fds[i], 500);
+    CHECK_MSG(dropped >= 2, "%d dropped", dropped);
+    for (int i = 0; i < 6; i++)
+        if (fds[i] >= 0)
+            close(fds[i]);
+    /* connection_timeout 1 s: an idle connection is closed */
+    gmd_sleep_ms(200);
+    int fd = dial();
+    CHECK(fd >= 0);
+    double t0 = gmd_now();
+    CHECK(closed_within(fd, 10000));
+    double dt = gmd_now() - t0;
+    CHECK_MSG(dt >= 0.5 && dt < 9.0, "closed after %.2f s", dt);
+    close(fd);
+    /* a header larger than the per-connection memory: 431 from libmicrohttpd */
+    size_t n = 100000;
+    char *h = malloc(n + 16);
+    memcpy(h, "X-Big: ", 7);
+    memset(h + 7, 'a', n);
+    h[n + 7] = 0;
+    const char *hs[] = {h, NULL};
+    gmd_opts o = {hs, 0, 0};
+    gmd_resp r;
+    gmd_request_ex(&d, "GET", "/healthz", NULL, 0, &o, &r);
+    CHECK_EQ_INT(r.status, 431);
+    gmd_resp_free(&r);
+    free(h);
+    long st;
+    json_decref(gmd_get_json(&d, "/healthz", &st));
+    CHECK_EQ_INT(st, 200);
+    CHECK_EQ_INT(gmd_stop(&d), 0);
+    if (gmt_failures)
+        gmd_dump_log(&d);
+    gmd_case_free(&big);
+}
+
+GMT_MAIN(GMT_CASE(test_start), GMT_CASE(test_queue_full), GMT_CASE(test_inflight_bodies),
+         GMT_CASE(test_connections))
