@@ -94,6 +94,11 @@ gm_status api_params_from_json(const json_t *obj, gm_params *p, gm_error *err)
                             "params.mismatch_ratio: expected an array of two numbers");
             p->mismatch_ratio[0] = json_number_value(json_array_get(v, 0));
             p->mismatch_ratio[1] = json_number_value(json_array_get(v, 1));
+        } else if (!strcmp(key, "folds")) {
+            const char *o = json_is_string(v) ? json_string_value(v) : "";
+            if (strcmp(o, "drop") && strcmp(o, "keep"))
+                return fail(err, GM_E_PARSE, "params.folds: expected \"drop\" or \"keep\"");
+            p->keep_folds = !strcmp(o, "keep");
         } else if (!strcmp(key, "outliers")) {
             const char *o = json_is_string(v) ? json_string_value(v) : "";
             if (strcmp(o, "drop") && strcmp(o, "keep"))

@@ -58,7 +58,7 @@ json_t *api_report_json(const gm_job *job, const gm_result *r)
     gm_system_info_get(&si);
     json_t *rep = json_pack(
         "{s:s, s:o, s:{s:{s:s, s:I, s:I, s:I}, s:{s:s, s:I, s:I}, s:I}, s:o, s:{s:I, s:I, s:I, "
-        "s:I, s:I, s:I, s:I, s:I, s:I, s:I}, s:f, s:f}",
+        "s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I}, s:f, s:f}",
         "geomask", gm_version(), "params", api_params_to_json(&job->params), "inputs", "mesh",
         "sha256", mesh_hex, "vertices", (json_int_t)in->vertices, "faces", (json_int_t)in->faces,
         "triangles", (json_int_t)in->triangles, "image", "sha256", image_hex, "width",
@@ -67,8 +67,9 @@ json_t *api_report_json(const gm_job *job, const gm_result *r)
         (json_int_t)in->faces, "triangles", (json_int_t)in->triangles, "pixels",
         (json_int_t)in->pixels, "constraints", (json_int_t)in->k, "candidates",
         (json_int_t)in->candidates, "matched", (json_int_t)in->matched, "unmatched",
-        (json_int_t)in->unmatched, "filled", (json_int_t)in->filled, "without_uv",
-        (json_int_t)in->without_uv, "threshold", in->threshold_abs, "diag", in->diag);
+        (json_int_t)in->unmatched, "folded", (json_int_t)in->folded, "filled",
+        (json_int_t)in->filled, "without_uv", (json_int_t)in->without_uv, "threshold",
+        in->threshold_abs, "diag", in->diag);
     if (!rep)
         return NULL;
     if (!job->initial_only)

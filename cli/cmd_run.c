@@ -21,6 +21,8 @@ static const char usage[] =
     "  --image-step N     measure image geodesics on every N-th grid node and interpolate\n"
     "                     (0 = automatic: about 256x256 nodes) [0]\n"
     "  --no-subpixel      integer pixel matches\n"
+    "  --keep-folds       keep matches lying in uv-flipped triangles (default: unmatch\n"
+    "                     them; a closed mesh's far side matches the image mirror-wise)\n"
     "  --keep-outliers    keep constraints that disagree with most others (default: drop\n"
     "                     and report them; see report.json \"outlier_constraints\")\n"
     "  --uv-fill harmonic|none  texture coordinates of unmatched vertices [harmonic]\n"

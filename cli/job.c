@@ -96,6 +96,8 @@ int cli_job_options(cli_job *j, int argc, char **argv, int full, const char *usa
             if (!(v = need(&i, argc, argv)) || cli_parse_int(a, v, &n))
                 return CLI_EXIT_USAGE;
             j->params.image_step = (int)(n > 1000 ? 1000 : n);
+        } else if (!strcmp(a, "--keep-folds")) {
+            j->params.keep_folds = 1;
         } else if (!strcmp(a, "--keep-outliers")) {
             j->params.keep_outliers = 1;
         } else if (!strcmp(a, "--no-subpixel")) {

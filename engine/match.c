@@ -49,6 +49,7 @@ typedef struct job {
     atomic_size_t done;
     atomic_size_t walk_exact;
     atomic_int failed;
+    double th2; /* squared TH, a hair above so that a score equal to TH still matches */
 } job;
 
 static double bilinear(const float *f, int64_t w, int64_t h, double gx, double gy)
@@ -256,10 +257,18 @@ static int64_t match_vertex(job *jb, uint32_t v, int64_t seed, float *q, double 
                                   : pixel_node(jb, in->constraint_pixel[2 * rv],
                                                in->constraint_pixel[2 * rv + 1]);
             j = walk(jb, q, r, pattern, s, &d2);
-            int64_t walked = j;
-            gmi_bvh_nearest(jb->bvh, q, r, pattern, &d2, &j);
-            if (j == walked && pp == 0)
-                atomic_fetch_add_explicit(&jb->walk_exact, 1, memory_order_relaxed);
+            /* Only a minimum within TH matters: searching below min(walk, TH) lets the
+             * hierarchy reject a vertex that matches nothing after a few boxes, instead of
+             * proving where its far-away nearest pixel is. */
+            double b2 = d2 < jb->th2 ? d2 : jb->th2;
+            int64_t bj = d2 < jb->th2 ? j : -1;
+            gmi_bvh_nearest(jb->bvh, q, r, pattern, &b2, &bj);
+            if (bj >= 0) {
+                if (bj == j && pp == 0)
+                    atomic_fetch_add_explicit(&jb->walk_exact, 1, memory_order_relaxed);
+                j = bj;
+                d2 = b2;
+            }
         }
         if (j >= 0 && (d2 < best2 || (d2 == best2 && j < best))) {
             best2 = d2;
@@ -581,6 +590,7 @@ gm_status gm_match(const gm_match_input *in, const gm_match_params *params, gm_m
     jb.in = in;
     jb.par = params;
     jb.out = out;
+    jb.th2 = params->threshold * params->threshold * (1 + 1e-12);
     out->matched = out->candidates = out->walk_exact = 0;
     gmi_ticker tk;
     gmi_ticker_init(&tk, progress, GM_STAGE_MATCHING);

@@ -556,6 +556,18 @@ static gm_status matching(run *x, gm_error *err)
         x->r->pixels[2 * cv[c]] = cp[2 * c];
         x->r->pixels[2 * cv[c] + 1] = cp[2 * c + 1];
     }
+    if (!job->params.keep_folds) {
+        /* cand is free now: reuse it as the constraint mask */
+        memset(cand, 0, x->nv ? x->nv : 1);
+        for (size_t c = 0; c < k; c++)
+            cand[cv[c]] = 1;
+        size_t folded = 0;
+        if ((st = gmi_drop_folds(job->mesh, x->r->pixels, cand, &folded, err)) != GM_OK)
+            goto done;
+        info->folded = (int64_t)folded;
+        info->matched -= (int64_t)folded;
+        info->unmatched += (int64_t)folded;
+    }
     st = stage_end(x, GM_STAGE_MATCHING, &tk, t0);
 done:
     gmi_free(cv);
@@ -674,9 +686,15 @@ static void advise(run *x)
              "%zu constraint pair(s) flagged as geodesic mismatches; their entries are "
              "dropped near those constraints",
              in->n_pairs);
-    if (in->unmatched > 0)
+    if (in->unmatched > in->folded)
         warn(x->r, "%lld of %lld vertices were not matched within TH = %.4g",
-             (long long)in->unmatched, (long long)in->candidates, in->threshold_abs);
+             (long long)(in->unmatched - in->folded), (long long)in->candidates, in->threshold_abs);
+    if (in->folded > 0)
+        warn(x->r,
+             "%lld matched vertices were unmatched because they lay in uv-flipped "
+             "triangles (a part of the mesh matched the image mirror-wise, typically "
+             "the far side of a closed surface)",
+             (long long)in->folded);
     if (in->without_uv > 0)
         warn(x->r, "%lld vertices have no texture coordinates", (long long)in->without_uv);
     if (in->metrics.uv_flipped > 0.01)

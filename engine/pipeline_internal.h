@@ -3,6 +3,7 @@
 #define GM_PIPELINE_INTERNAL_H
 
 #include <geomask/geodesics.h>
+#include <geomask/mesh.h>
 #include <geomask/metrics.h>
 #include <geomask/progress.h>
 
@@ -14,5 +15,13 @@
 gm_status gmi_grid_geodesics(int64_t w, int64_t h, const double *xyz, const gm_geodesic_params *gp,
                              int64_t step, const gm_geosource *src, size_t k, float *out,
                              double *prepare_seconds, const gm_progress *progress, gm_error *err);
+
+/*
+ * Unmatch (NaN) the matched vertices lying in more uv-flipped than well-oriented matched
+ * triangles, repeatedly (match_folds.c). pixel: 2 per vertex, constraints already set;
+ * is_constraint: never unmatched. *dropped receives the count.
+ */
+gm_status gmi_drop_folds(const gm_mesh *mesh, double *pixel, const uint8_t *is_constraint,
+                         size_t *dropped, gm_error *err);
 
 #endif

@@ -13,10 +13,11 @@
 #include "harness.h"
 #include "synth.h"
 
-/* Per case: the coverage and uv_flipped measured with the default parameters (fmm; see the
- * note on issue 4) become regression bounds with some slack. The closed meshes with
- * one-sided constraints (eight, camelhead) match their far side too — TH = 0.01·diag·k is
- * permissive — which shows as flipped triangles there. */
+/* Per case: the coverage and uv_flipped measured with the default parameters (fmm, folds
+ * dropped; see the note on issue 4) become regression bounds with some slack. On the closed
+ * meshes with one-sided constraints (eight, spot, camelhead) the far side matches the image
+ * mirror-wise — TH = 0.01·diag·k is permissive — and the fold check unmatches it: eight goes
+ * from 34 % flipped at 0.54 coverage to 1.4 % at 0.36. */
 typedef struct shared_case {
     const char *constraints, *mesh, *image; /* image NULL: a generated one of W x H */
     int64_t w, h;
@@ -26,21 +27,21 @@ typedef struct shared_case {
 static const shared_case cases[] = {
     {"constraints/face-200x200-k24.json", "meshes/face.off", "images/astronaut_200.png", 0, 0, 1.0,
      0.01},
-    {"constraints/igea_33k-256x256-k26.json", "meshes/igea_33k.obj", NULL, 256, 256, 0.683, 0.0076},
-    {"constraints/igea_33k-512x512-k26.json", "meshes/igea_33k.obj", NULL, 512, 512, 0.684, 0.0084},
+    {"constraints/igea_33k-256x256-k26.json", "meshes/igea_33k.obj", NULL, 256, 256, 0.68, 0.0049},
+    {"constraints/igea_33k-512x512-k26.json", "meshes/igea_33k.obj", NULL, 512, 512, 0.678, 0.0039},
     {"constraints/igea_33k_noisy-512x512-k26.json", "meshes/igea_33k_noisy.ply", NULL, 512, 512,
      0.677, 0.0061},
     {"constraints/nefertiti_200k-256x256-k24.json", "meshes/nefertiti_subdiv_200k.obj", NULL, 256,
-     256, 0.64, 0.0289},
-    {"constraints/eight-256x256-k26.json", "meshes/eight.off", NULL, 256, 256, 0.544, 0.343},
+     256, 0.626, 0.0127},
+    {"constraints/eight-256x256-k26.json", "meshes/eight.off", NULL, 256, 256, 0.363, 0.0137},
     {"constraints/spot_quad-1024x1024-k20.json", "meshes/spot_quadrangulated.obj",
-     "images/spot_texture.png", 0, 0, 0.817, 0.081},
+     "images/spot_texture.png", 0, 0, 0.754, 0.0123},
     {"constraints/face_libigl-512x512-k24.json", "meshes/face_libigl.obj", NULL, 512, 512, 0.915,
      0.017},
     {"constraints/camelhead-512x512-k20.json", "meshes/camelhead.off", NULL, 512, 512, 0.414,
      0.147},
     {"constraints/igea_33k-astronaut_landmarks.json", "meshes/igea_33k.obj", "images/astronaut.png",
-     0, 0, 0.761, 0.0087},
+     0, 0, 0.76, 0.0038},
 };
 
 typedef struct loaded {
@@ -150,7 +151,7 @@ static void test_igea_landmarks_land_on_the_features(void)
     const gm_result_info *in = gm_result_info_get(r);
     CHECK_EQ_INT(in->n_outliers, 1);
     CHECK(in->n_outliers == 1 && in->outliers[0].vertex == 26064 && in->outliers[0].dropped);
-    CHECK(in->metrics.uv_flipped < 0.015);
+    CHECK(in->metrics.uv_flipped < 0.01);
     /* eyes 0 and 1, nose tip 2, mouth corners 3 and 4: the 1-ring of each feature vertex must
      * map within 6 px of the feature in the photo */
     uint32_t *off = NULL, *nb = NULL;

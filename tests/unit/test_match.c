@@ -100,7 +100,9 @@ static void compare_with_brute(synth *s, double threshold)
         int same_nan = isnan(a[2 * v]) && isnan(b[2 * v]);
         if (!same_nan && (a[2 * v] != b[2 * v] || a[2 * v + 1] != b[2 * v + 1]))
             differ++;
-        if (sa[v] != sb[v] && !(isinf(sa[v]) && isinf(sb[v])))
+        /* scores are exact within TH; beyond it only "beyond" is promised */
+        int both_beyond = sa[v] > threshold && sb[v] > threshold;
+        if (sa[v] != sb[v] && !both_beyond)
             differ++;
     }
     CHECK_EQ_INT(differ, 0);

@@ -70,6 +70,9 @@ typedef struct gm_params {
                                      interpolated (1 = every node); 0 = automatic, about
                                      256 × 256 measured nodes (512² → 2, 1024² → 4); the
                                      uv error moved by < 0.1 px up to step 4 (test_truth) */
+    int keep_folds;               /* [0] 0: unmatch vertices lying mostly in uv-flipped
+                                     triangles (a far side matched mirror-wise; beyond the
+                                     SPEC, see match_folds.c); 1: keep every match */
     int keep_outliers;            /* [0] 0: drop outlier constraints (see gm_outlier);
                                      1: keep them and only report them */
 } gm_params;
@@ -133,6 +136,7 @@ typedef struct gm_result_info {
     int64_t k_given;    /* constraints given */
     int64_t candidates; /* vertices to match (in a face, not a constraint) */
     int64_t matched, unmatched, filled, without_uv;
+    int64_t folded;       /* matches removed as folds (counted in unmatched) */
     double diag;          /* mesh bounding-box diagonal */
     double threshold_abs; /* TH */
     gm_deform_stats deform_initial, deform_final;
