@@ -359,3 +359,133 @@ gmt_uv_error gmt_uv_error_of(const gmt_synth *c, const double *pixel, const uint
     free(e);
     return r;
 }
+
+gm_constraint *gmt_auto_constraints(const gm_mesh *mesh, const double view[3], int64_t size,
+                                    size_t k)
+{
+    size_t nv = gm_mesh_vertex_count(mesh), nt = gm_mesh_triangle_count(mesh);
+    const double *p = gm_mesh_positions(mesh);
+    const uint32_t *t = gm_mesh_triangles(mesh);
+    double d[3] = {view[0], view[1], view[2]}, l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    d[0] /= l, d[1] /= l, d[2] /= l;
+    double up0[3] = {0, 1, 0};
+    if (fabs(d[1]) > 0.9)
+        up0[0] = 0, up0[1] = 0, up0[2] = 1;
+    double r[3] = {up0[1] * d[2] - up0[2] * d[1], up0[2] * d[0] - up0[0] * d[2],
+                   up0[0] * d[1] - up0[1] * d[0]};
+    double rl = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+    r[0] /= rl, r[1] /= rl, r[2] /= rl;
+    double u[3] = {d[1] * r[2] - d[2] * r[1], d[2] * r[0] - d[0] * r[2], d[0] * r[1] - d[1] * r[0]};
+    double *q = malloc(3 * nv * sizeof *q), *nrm = calloc(3 * nv, sizeof *nrm);
+    double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+    for (size_t v = 0; v < nv; v++) {
+        const double *x = p + 3 * v;
+        q[3 * v] = x[0] * r[0] + x[1] * r[1] + x[2] * r[2];
+        q[3 * v + 1] = x[0] * u[0] + x[1] * u[1] + x[2] * u[2];
+        q[3 * v + 2] = x[0] * d[0] + x[1] * d[1] + x[2] * d[2]; /* larger = nearer the viewer */
+        for (int a = 0; a < 2; a++)
+            lo[a] = fmin(lo[a], q[3 * v + a]), hi[a] = fmax(hi[a], q[3 * v + a]);
+    }
+    for (size_t i = 0; i < nt; i++) { /* area-weighted vertex normals */
+        const double *pa = p + 3 * t[3 * i], *pb = p + 3 * t[3 * i + 1], *pc = p + 3 * t[3 * i + 2];
+        double e1[3] = {pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]};
+        double e2[3] = {pc[0] - pa[0], pc[1] - pa[1], pc[2] - pa[2]};
+        double fn[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                        e1[0] * e2[1] - e1[1] * e2[0]};
+        for (int k3 = 0; k3 < 3; k3++)
+            for (int a = 0; a < 3; a++)
+                nrm[3 * t[3 * i + k3] + a] += fn[a];
+    }
+    /* depth buffer of the projection, one cell per output pixel */
+    int64_t n = size;
+    double ext = fmax(hi[0] - lo[0], hi[1] - lo[1]), scale = (double)n / ext;
+    double *zb = malloc((size_t)(n * n) * sizeof *zb);
+    for (int64_t i = 0; i < n * n; i++)
+        zb[i] = -INFINITY;
+    for (size_t i = 0; i < nt; i++) {
+        double s[3][3];
+        for (int k3 = 0; k3 < 3; k3++) {
+            const double *x = q + 3 * t[3 * i + k3];
+            s[k3][0] = (x[0] - lo[0]) * scale, s[k3][1] = (x[1] - lo[1]) * scale, s[k3][2] = x[2];
+        }
+        double area =
+            (s[1][0] - s[0][0]) * (s[2][1] - s[0][1]) - (s[1][1] - s[0][1]) * (s[2][0] - s[0][0]);
+        if (fabs(area) < 1e-12)
+            continue;
+        int64_t x0 = (int64_t)floor(fmin(s[0][0], fmin(s[1][0], s[2][0])));
+        int64_t x1 = (int64_t)ceil(fmax(s[0][0], fmax(s[1][0], s[2][0])));
+        int64_t y0 = (int64_t)floor(fmin(s[0][1], fmin(s[1][1], s[2][1])));
+        int64_t y1 = (int64_t)ceil(fmax(s[0][1], fmax(s[1][1], s[2][1])));
+        for (int64_t y = y0 < 0 ? 0 : y0; y <= y1 && y < n; y++)
+            for (int64_t x = x0 < 0 ? 0 : x0; x <= x1 && x < n; x++) {
+                double px = (double)x + 0.5, py = (double)y + 0.5;
+                double b0 =
+                    ((s[1][0] - px) * (s[2][1] - py) - (s[1][1] - py) * (s[2][0] - px)) / area;
+                double b1 =
+                    ((s[2][0] - px) * (s[0][1] - py) - (s[2][1] - py) * (s[0][0] - px)) / area;
+                double b2 = 1 - b0 - b1;
+                if (b0 < 0 || b1 < 0 || b2 < 0)
+                    continue;
+                double z = b0 * s[0][2] + b1 * s[1][2] + b2 * s[2][2];
+                if (z > zb[y * n + x])
+                    zb[y * n + x] = z;
+            }
+    }
+    uint8_t *ok = calloc(nv, 1);
+    double depth = 0;
+    for (size_t v = 0; v < nv; v++)
+        depth = fmax(depth, fabs(q[3 * v + 2]));
+    for (size_t v = 0; v < nv; v++) {
+        if (!gm_mesh_vertex_in_face(mesh, v))
+            continue;
+        const double *nn = nrm + 3 * v;
+        double nl = sqrt(nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]);
+        double facing = nl > 0 ? (nn[0] * d[0] + nn[1] * d[1] + nn[2] * d[2]) / nl : 0;
+        int64_t x = (int64_t)((q[3 * v] - lo[0]) * scale),
+                y = (int64_t)((q[3 * v + 1] - lo[1]) * scale);
+        x = x < 0 ? 0 : x >= n ? n - 1 : x;
+        y = y < 0 ? 0 : y >= n ? n - 1 : y;
+        ok[v] = facing > 0.3 && q[3 * v + 2] >= zb[y * n + x] - 0.01 * depth;
+    }
+    /* farthest-point sampling in the projection, from the visible vertex nearest the centre */
+    double cx = 0.5 * (lo[0] + hi[0]), cy = 0.5 * (lo[1] + hi[1]), best = INFINITY;
+    size_t cur = nv;
+    double *dist = malloc(nv * sizeof *dist);
+    for (size_t v = 0; v < nv; v++) {
+        dist[v] = ok[v] ? INFINITY : -1;
+        double e = hypot(q[3 * v] - cx, q[3 * v + 1] - cy);
+        if (ok[v] && e < best)
+            best = e, cur = v;
+    }
+    gm_constraint *out = cur < nv ? malloc(k * sizeof *out) : NULL;
+    size_t *pick = malloc(k * sizeof *pick);
+    double plo[2] = {INFINITY, INFINITY}, phi[2] = {-INFINITY, -INFINITY};
+    for (size_t i = 0; out && i < k; i++) {
+        pick[i] = cur;
+        for (int a = 0; a < 2; a++)
+            plo[a] = fmin(plo[a], q[3 * cur + a]), phi[a] = fmax(phi[a], q[3 * cur + a]);
+        size_t far = cur;
+        double fd = -1;
+        for (size_t v = 0; v < nv; v++) {
+            if (dist[v] < 0)
+                continue;
+            double e = hypot(q[3 * v] - q[3 * cur], q[3 * v + 1] - q[3 * cur + 1]);
+            dist[v] = fmin(dist[v], e);
+            if (dist[v] > fd)
+                fd = dist[v], far = v;
+        }
+        cur = far;
+    }
+    if (out) { /* fit the picked region into the image with an 8 % margin */
+        double margin = 0.08 * (double)size, span = fmax(phi[0] - plo[0], phi[1] - plo[1]);
+        double s = ((double)size - 2 * margin) / span;
+        for (size_t i = 0; i < k; i++) {
+            const double *x = q + 3 * pick[i];
+            out[i].vertex = (int64_t)pick[i];
+            out[i].x = margin + (x[0] - plo[0]) * s + 0.5 * (span - (phi[0] - plo[0])) * s;
+            out[i].y = margin + (phi[1] - x[1]) * s + 0.5 * (span - (phi[1] - plo[1])) * s;
+        }
+    }
+    free(q), free(nrm), free(zb), free(ok), free(dist), free(pick);
+    return out;
+}

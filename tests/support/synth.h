@@ -48,6 +48,16 @@ void gmt_synth_free(gmt_synth *c);
 /* A checkerboard-with-gradients RGB image (content only matters for looking at results). */
 gm_image *gmt_test_image(int64_t width, int64_t height);
 
+/*
+ * Automatic constraints for a mesh, the way the shared constraint files were made: k vertices
+ * facing `view` (a direction from the scene towards the viewer) and visible from it (a depth
+ * buffer), farthest-point sampled in the projection, each paired with its orthographic
+ * projection, the projected region fitted into a size × size image with an 8 % margin.
+ * Returns a malloc'd array of k constraints, or NULL.
+ */
+gm_constraint *gmt_auto_constraints(const gm_mesh *mesh, const double view[3], int64_t size,
+                                    size_t k);
+
 /* uv error statistics in pixels over vertices with both a match and a truth. */
 typedef struct gmt_uv_error {
     size_t n;
