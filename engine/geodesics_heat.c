@@ -43,9 +43,8 @@
 
 /* ------------------------------------------------------------------ triangle geometry */
 
-/* Planar layout of a triangle: p0 = (0, 0), p1 = (l, 0), p2 = (x, y) with y > 0.
- * Returns 0 for a degenerate triangle (sin of its largest angle below ~1e-12). */
-static int layout(const double *p0, const double *p1, const double *p2, double *lay)
+/* Planar layout of a triangle (geodesics_internal.h). */
+int gmi_heat_layout(const double *p0, const double *p1, const double *p2, double *lay)
 {
     double e1[3], e2[3], n[3];
     gmi_sub3(p1, p0, e1);
@@ -84,7 +83,7 @@ int gmi_heat_tri(const gm_geosurface *s, const gmi_heat_prep *hp, size_t t, int6
         v[1] = a + W + 1;
         v[2] = a + W;
     }
-    return layout(s->xyz + 3 * v[0], s->xyz + 3 * v[1], s->xyz + 3 * v[2], lay);
+    return gmi_heat_layout(s->xyz + 3 * v[0], s->xyz + 3 * v[1], s->xyz + 3 * v[2], lay);
 }
 
 size_t gmi_heat_tri_count(const gm_geosurface *s, const gmi_heat_prep *hp)
@@ -120,7 +119,7 @@ static gm_status geometry(const gm_geosurface *s, gmi_heat_prep *hp, gm_error *e
         size_t kept = 0;
         for (size_t t = 0; t < s->nt; t++) {
             const uint32_t *c = s->tri + 3 * t;
-            if (!layout(s->xyz + 3 * (size_t)c[0], s->xyz + 3 * (size_t)c[1],
+            if (!gmi_heat_layout(s->xyz + 3 * (size_t)c[0], s->xyz + 3 * (size_t)c[1],
                         s->xyz + 3 * (size_t)c[2], hp->lay + 3 * kept))
                 continue;
             memcpy(hp->tv + 3 * kept, c, 3 * sizeof *c);
@@ -221,22 +220,6 @@ static gm_status grid_pattern(const gm_geosurface *s, gmi_spmat **out, gm_error 
     return GM_OK;
 }
 
-/* Position of entry (r, c), r <= c, in a sorted CSC column; -1 when absent. */
-static inline int64_t csc_find(const int64_t *cp, const int64_t *ri, int64_t r, int64_t c)
-{
-    int64_t lo = cp[c], hi = cp[c + 1] - 1;
-    while (lo <= hi) {
-        int64_t m = (lo + hi) / 2;
-        if (ri[m] == r)
-            return m;
-        if (ri[m] < r)
-            lo = m + 1;
-        else
-            hi = m - 1;
-    }
-    return -1;
-}
-
 /* Lc as a CSC matrix whose every column has its diagonal entry. */
 static gm_status stiffness(const gm_geosurface *s, const gmi_heat_prep *hp, gmi_spmat **out,
                            gm_error *err)
@@ -276,7 +259,7 @@ static gm_status stiffness(const gm_geosurface *s, const gmi_heat_prep *hp, gmi_
             for (int b = 0; b < 3; b++) {
                 if (v[a] > v[b])
                     continue;
-                int64_t p = csc_find(cp, ri, v[a], v[b]);
+                int64_t p = gmi_csc_find(cp, ri, v[a], v[b]);
                 if (GMI_NEVER(p < 0)) {
                     gmi_spmat_free(*out);
                     *out = NULL;
@@ -431,84 +414,119 @@ static gm_status background(bg_call *c, gmi_ticker *ticker, double f0, double f1
     return st;
 }
 
-/* Factor the three systems from Lc (values kept in kval) and the mass. */
-static gm_status factor_all(gm_geosurface *s, gmi_heat_prep *hp, gmi_spmat *a, gmi_ticker *ticker,
-                            double f0, double f1, gm_error *err)
+/* The nested dissection order of a W × H grid (*perm owned by the caller). */
+static gm_status grid_perm(int64_t W, int64_t H, int64_t **perm, gm_error *err)
+{
+    *perm = gmi_malloc_array((size_t)(W * H), sizeof **perm);
+    if (!*perm)
+        return gmi_error_nomem(err, "heat method ordering");
+    int64_t k = 0;
+    grid_nd(W, 0, 0, W, H, *perm, &k);
+    return GM_OK;
+}
+
+/* Boundary flags of the heat systems' nodes; 1 when there is a boundary. */
+static int heat_boundary(const gm_geosurface *s, const gmi_heat_prep *hp, uint8_t *bnd)
+{
+    if (s->kind == GMI_GEO_GRID) {
+        for (int64_t j = 0; j < hp->hh; j++)
+            for (int64_t i = 0; i < hp->hw; i++)
+                if (i == 0 || j == 0 || i == hp->hw - 1 || j == hp->hh - 1)
+                    bnd[j * hp->hw + i] = 1;
+        return 1;
+    }
+    int any = 0;
+    for (size_t e = 0; e < 3 * s->nt; e++)
+        if (s->next[e] == e) {
+            bnd[s->tri[e - e % 3 + (e % 3 + 1) % 3]] = 1;
+            bnd[s->tri[e - e % 3 + (e % 3 + 2) % 3]] = 1;
+            any = 1;
+        }
+    return any;
+}
+
+/*
+ * Factor the three systems: the heat step's M + t·K (Neumann, then Dirichlet) from `ah`
+ * holding K, and the Poisson system from `ap` holding Lc. On meshes ah == ap (one pattern,
+ * one analysis; Lc is kept aside meanwhile); on grids ah is the padded grid's operator.
+ */
+static gm_status factor_all(gm_geosurface *s, gmi_heat_prep *hp, gmi_spmat *ah, gmi_spmat *ap,
+                            gmi_ticker *ticker, double f0, double f1, gm_error *err)
 {
     int64_t *cp, *ri;
     double *x;
-    gmi_spmat_csc(a, &cp, &ri, &x);
-    size_t n = s->n, nnz = (size_t)cp[n];
-    double *kval = gmi_malloc_array(nnz ? nnz : 1, sizeof *kval);
-    uint8_t *bnd = gmi_calloc(n ? n : 1, 1);
+    gmi_spmat_csc(ah, &cp, &ri, &x);
+    const size_t hn = hp->hn, nnz = (size_t)cp[hn];
+    const double *mass = hp->hmass ? hp->hmass : hp->mass;
+    const int shared = ah == ap, grid = s->kind == GMI_GEO_GRID;
+    double *kval = shared ? gmi_malloc_array(nnz ? nnz : 1, sizeof *kval) : NULL;
+    uint8_t *bnd = gmi_calloc(hn ? hn : 1, 1);
     int64_t *perm = NULL;
-    bg_call c = {.err = err};
+    bg_call c = {.err = err, .ordering = GMI_ORDER_METIS};
     gm_status st = GM_OK;
-    if (!kval || !bnd)
+    if ((shared && !kval) || !bnd)
         st = gmi_error_nomem(err, "heat method values");
-    if (st == GM_OK && s->kind == GMI_GEO_GRID) {
-        perm = gmi_malloc_array(n, sizeof *perm);
-        if (!perm)
-            st = gmi_error_nomem(err, "heat method ordering");
-        int64_t k = 0;
-        if (perm)
-            grid_nd(s->w, 0, 0, s->w, s->h, perm, &k);
-    }
+    if (st == GM_OK && grid)
+        st = grid_perm(hp->hw, hp->hh, &perm, err);
     if (st != GM_OK)
         goto done;
-    memcpy(kval, x, nnz * sizeof *x);
-    int any_bnd = 0;
-    if (s->kind == GMI_GEO_GRID) {
-        for (int64_t j = 0; j < s->h; j++)
-            for (int64_t i = 0; i < s->w; i++)
-                if (i == 0 || j == 0 || i == s->w - 1 || j == s->h - 1)
-                    bnd[j * s->w + i] = 1;
-        any_bnd = 1;
-    } else {
-        for (size_t e = 0; e < 3 * s->nt; e++)
-            if (s->next[e] == e) {
-                bnd[s->tri[e - e % 3 + (e % 3 + 1) % 3]] = 1;
-                bnd[s->tri[e - e % 3 + (e % 3 + 2) % 3]] = 1;
-                any_bnd = 1;
-            }
-    }
-    /* heat, Neumann: M + t Lc (isolated vertices: identity rows) */
+    if (shared)
+        memcpy(kval, x, nnz * sizeof *x);
+    int any_bnd = heat_boundary(s, hp, bnd);
+    /* heat, Neumann: M + t K (nodes in no triangle: identity rows) */
     for (size_t p = 0; p < nnz; p++)
-        x[p] = hp->t * kval[p];
-    for (size_t v = 0; v < n; v++)
-        x[cp[v + 1] - 1] += hp->comp[v] < 0 ? 1.0 : hp->mass[v];
-    double span = f1 - f0;
+        x[p] = hp->t * x[p];
+    for (size_t v = 0; v < hn; v++)
+        x[cp[v + 1] - 1] += mass[v] > 0.0 ? mass[v] : 1.0;
+    /* progress shares: analyses, then the three factorizations */
+    const double span = f1 - f0, fa = f0 + (shared ? 0.15 : 0.1) * span;
+    const double fnn = fa + 0.3 * span, fdd = fnn + 0.25 * span, fpa = shared ? fdd : fdd + 0.05 * span;
     c.op = 0;
-    c.a = a;
+    c.a = ah;
     c.perm = perm;
-    c.ordering = GMI_ORDER_METIS;
-    if ((st = background(&c, ticker, f0, f0 + 0.15 * span)) != GM_OK)
+    if ((st = background(&c, ticker, f0, fa)) != GM_OK)
         goto done;
     c.op = 1;
-    if ((st = background(&c, ticker, f0 + 0.15 * span, f0 + 0.45 * span)) != GM_OK)
+    if ((st = background(&c, ticker, fa, fnn)) != GM_OK)
         goto done;
     hp->fn = c.f;
     c.f = NULL;
     if (any_bnd) {
         /* Dirichlet: boundary values held at ~1e-14 of their neighbours' */
-        for (size_t v = 0; v < n; v++)
-            if (bnd[v] && hp->comp[v] >= 0)
+        for (size_t v = 0; v < hn; v++)
+            if (bnd[v] && mass[v] > 0.0)
                 x[cp[v + 1] - 1] *= 1e14;
-        if ((st = background(&c, ticker, f0 + 0.45 * span, f0 + 0.7 * span)) != GM_OK)
+        if ((st = background(&c, ticker, fnn, fdd)) != GM_OK)
             goto done;
         hp->fd = c.f;
         c.f = NULL;
     }
     /* Poisson: Lc with the root of each component pinned */
-    memcpy(x, kval, nnz * sizeof *x);
-    for (size_t v = 0; v < n; v++) {
+    if (shared) {
+        memcpy(x, kval, nnz * sizeof *x);
+    } else {
+        gmi_symbolic_free(c.sym);
+        c.sym = NULL;
+        gmi_free(perm);
+        perm = NULL;
+        if (grid && (st = grid_perm(s->w, s->h, &perm, err)) != GM_OK)
+            goto done;
+        gmi_spmat_csc(ap, &cp, &ri, &x);
+        c.op = 0;
+        c.a = ap;
+        c.perm = perm;
+        if ((st = background(&c, ticker, fdd, fpa)) != GM_OK)
+            goto done;
+        c.op = 1;
+    }
+    for (size_t v = 0; v < s->n; v++) {
         double *dg = &x[cp[v + 1] - 1];
         if (hp->comp[v] < 0)
             *dg = 1.0;
         else if (hp->comp[v] == (int32_t)v)
             *dg += *dg > 0.0 ? *dg : 1.0;
     }
-    if ((st = background(&c, ticker, f0 + 0.7 * span, f1)) != GM_OK)
+    if ((st = background(&c, ticker, fpa, f1)) != GM_OK)
         goto done;
     hp->fp = c.f;
     c.f = NULL;
@@ -519,6 +537,32 @@ done:
     gmi_free(kval);
     gmi_free(bnd);
     gmi_free(perm);
+    return st;
+}
+
+/*
+ * Grids: the heat step's operator over the padded grid (geodesics_heat_grid.c explains
+ * both). The padding, GMI_HEAT_PAD·√t in units of the mean edge, adds at most
+ * 2√2·GMI_HEAT_PAD·√t to the extent, well inside the margin GMI_HEAT_MAX_DECAY leaves, so t
+ * is not revisited.
+ */
+static gm_status grid_heat_operator(gm_geosurface *s, gmi_heat_prep *hp, gmi_spmat **ah,
+                                    gm_error *err)
+{
+    hp->pad = (int64_t)ceil(GMI_HEAT_PAD * sqrt(hp->t) / s->mean_edge);
+    hp->pad = GMI_MAX(hp->pad, 1);
+    hp->hw = s->w + 2 * hp->pad;
+    hp->hh = s->h + 2 * hp->pad;
+    hp->hn = (size_t)(hp->hw * hp->hh);
+    double *xyz = NULL;
+    hp->hmass = gmi_malloc_array(hp->hn, sizeof *hp->hmass);
+    if (!hp->hmass)
+        return gmi_error_nomem(err, "heat method padded mass");
+    hp->bytes += hp->hn * sizeof *hp->hmass;
+    gm_status st = gmi_heat_grid_pad(s, hp->pad, &xyz, err);
+    if (st == GM_OK)
+        st = gmi_heat_grid_operator(hp->hw, hp->hh, xyz, hp->hmass, ah, err);
+    gmi_free(xyz);
     return st;
 }
 
@@ -534,7 +578,8 @@ gm_status gmi_heat_prepare(gm_geosurface *s, gmi_ticker *ticker, double f0, doub
     if (!hp)
         return gmi_error_nomem(err, "heat method");
     hp->bytes = sizeof *hp;
-    gmi_spmat *a = NULL;
+    hp->hn = s->n;
+    gmi_spmat *a = NULL, *ah = NULL;
     double span = f1 - f0;
     if ((st = geometry(s, hp, err)) != GM_OK)
         goto fail;
@@ -551,15 +596,19 @@ gm_status gmi_heat_prepare(gm_geosurface *s, gmi_ticker *ticker, double f0, doub
     }
     if ((st = stiffness(s, hp, &a, err)) != GM_OK)
         goto fail;
+    if (s->kind == GMI_GEO_GRID && (st = grid_heat_operator(s, hp, &ah, err)) != GM_OK)
+        goto fail;
     if ((st = gmi_tick(ticker, f0 + 0.1 * span)) != GM_OK)
         goto fail;
-    if ((st = factor_all(s, hp, a, ticker, f0 + 0.1 * span, f1, err)) != GM_OK)
+    if ((st = factor_all(s, hp, ah ? ah : a, a, ticker, f0 + 0.1 * span, f1, err)) != GM_OK)
         goto fail;
     gmi_spmat_free(a);
+    gmi_spmat_free(ah);
     s->heat = hp;
     return GM_OK;
 fail:
     gmi_spmat_free(a);
+    gmi_spmat_free(ah);
     gmi_heat_free(hp);
     return st;
 }
@@ -575,6 +624,7 @@ void gmi_heat_free(gmi_heat_prep *hp)
     gmi_free(hp->comp);
     gmi_free(hp->tv);
     gmi_free(hp->lay);
+    gmi_free(hp->hmass);
     gmi_free(hp);
 }
 

@@ -246,31 +246,44 @@ static void fill_orphans(const gm_geosurface *s, const gmi_heat_prep *hp, float 
     }
 }
 
-/* Distances of `cols` sources; u and b are n × cols scratch columns. */
+/* Node v of the surface in the heat systems (grids: the padded grid). */
+static inline size_t heat_node(const gm_geosurface *s, const gmi_heat_prep *hp, int64_t v)
+{
+    if (!hp->pad)
+        return (size_t)v;
+    return (size_t)((v / s->w + hp->pad) * hp->hw + v % s->w + hp->pad);
+}
+
+/* Distances of `cols` sources; u and b are hn × cols scratch columns. */
 static gm_status heat_batch(const gm_geosurface *s, const gmi_heat_prep *hp, const src_heat *sh,
                             size_t cols, double *u, double *b, float *out, gmi_ticker *ticker,
                             double f0, double f1, gmi_geo_stats *stats, gm_error *err)
 {
-    const size_t n = s->n;
-    const double span = f1 - f0;
-    memset(b, 0, n * cols * sizeof *b);
+    const size_t n = s->n, hn = hp->hn;
+    const double span = f1 - f0, *mass = hp->hmass ? hp->hmass : hp->mass;
+    memset(b, 0, hn * cols * sizeof *b);
     for (size_t c = 0; c < cols; c++) {
         double mmin = GMI_INF;
         for (int k = 0; k < sh[c].m; k++)
-            mmin = GMI_MIN(mmin, hp->mass[sh[c].v[k]]);
+            mmin = GMI_MIN(mmin, mass[heat_node(s, hp, sh[c].v[k])]);
         /* start near 1e250: u <= source / mass for this M-matrix, so nothing overflows and
          * the far field keeps ~550 decades before underflow */
         for (int k = 0; k < sh[c].m; k++)
-            b[c * n + (size_t)sh[c].v[k]] = 1e250 * mmin * sh[c].w[k];
+            b[c * hn + heat_node(s, hp, sh[c].v[k])] = 1e250 * mmin * sh[c].w[k];
     }
     gm_status st = gmi_heat_solve_bg(hp->fn, cols, b, u, ticker, f0, f0 + 0.25 * span, err);
     if (st == GM_OK && hp->fd) {
         st = gmi_heat_solve_bg(hp->fd, cols, b, b, ticker, f0 + 0.25 * span, f0 + 0.5 * span, err);
-        for (size_t p = 0; st == GM_OK && p < n * cols; p++)
+        for (size_t p = 0; st == GM_OK && p < hn * cols; p++)
             u[p] = 0.5 * (u[p] + b[p]);
     }
     if (st != GM_OK)
         return st;
+    /* the grid's own nodes, column after column (in place: each value moves down) */
+    if (hn != n)
+        for (size_t c = 0; c < cols; c++)
+            for (size_t v = 0; v < n; v++)
+                u[c * n + v] = u[c * hn + heat_node(s, hp, (int64_t)v)];
     if (!hp->linear_grad)
         for (size_t p = 0; p < n * cols; p++)
             u[p] = u[p] > 0.0 ? log(u[p]) : -GMI_INF;
@@ -332,14 +345,14 @@ gm_status gmi_heat_compute(const gm_geosurface *s, const gm_geosource *sources, 
                            gmi_geo_stats *stats, gm_error *err)
 {
     const gmi_heat_prep *hp = s->heat;
-    const size_t n = s->n;
+    const size_t n = s->n, hn = hp->hn;
     stats->heat_t = hp->t;
-    /* Four n-vectors per column are live during a solve (ours and CHOLMOD's): bound them. */
-    size_t cols = ((size_t)512 << 20) / (32 * (n ? n : 1));
+    /* Four hn-vectors per column are live during a solve (ours and CHOLMOD's): bound them. */
+    size_t cols = ((size_t)512 << 20) / (32 * (hn ? hn : 1));
     cols = GMI_MAX(cols, 1);
     cols = GMI_MIN(cols, GMI_MIN(k, 64));
-    double *u = gmi_malloc_array(n * cols, sizeof *u);
-    double *b = gmi_malloc_array(n * cols, sizeof *b);
+    double *u = gmi_malloc_array(hn * cols, sizeof *u);
+    double *b = gmi_malloc_array(hn * cols, sizeof *b);
     src_heat *sh = gmi_malloc_array(cols, sizeof *sh);
     gm_status st = GM_OK;
     if (!u || !b || !sh)

@@ -174,7 +174,17 @@ struct gmi_heat_prep {
     size_t nondelaunay; /* mesh: interior edges with a negative cotan weight, as read */
     size_t flips;       /* mesh: edge flips to the intrinsic Delaunay triangulation */
     size_t bytes;
+    /* The heat systems fn and fd: on meshes over the vertices (hn = n); on grids over the
+     * grid padded by `pad` nodes on every side, hw × hh = hn nodes, with their own
+     * operator (geodesics_heat_grid.c). Node (i, j) of the grid is node (i + pad, j + pad)
+     * there. */
+    size_t hn;
+    int64_t hw, hh, pad;
+    double *hmass; /* grids: lumped mass per node of the padded grid (NULL on meshes) */
 };
+
+/* Padding of a grid's heat step, in units of √t (geodesics_heat_grid.c). */
+#define GMI_HEAT_PAD 4.0
 
 /* Gradients of the three hat functions (2-D, in the layout's frame) and the area. */
 static inline double gmi_hat_gradients(const double *lay, double g[3][2])
@@ -188,6 +198,36 @@ static inline double gmi_hat_gradients(const double *lay, double g[3][2])
     g[0][1] = -g[1][1] - g[2][1];
     return 0.5 * l * y;
 }
+
+/* Planar layout of a triangle: p0 = (0, 0), p1 = (l, 0), p2 = (x, y) with y > 0 in
+ * lay = (l, x, y). Returns 0 for a degenerate triangle (sin of its largest angle below
+ * ~1e-12). */
+int gmi_heat_layout(const double *p0, const double *p1, const double *p2, double *lay);
+
+/* Position of entry (r, c), r <= c, in a sorted CSC column; -1 when absent. */
+static inline int64_t gmi_csc_find(const int64_t *cp, const int64_t *ri, int64_t r, int64_t c)
+{
+    int64_t lo = cp[c], hi = cp[c + 1] - 1;
+    while (lo <= hi) {
+        int64_t m = (lo + hi) / 2;
+        if (ri[m] == r)
+            return m;
+        if (ri[m] < r)
+            lo = m + 1;
+        else
+            hi = m - 1;
+    }
+    return -1;
+}
+
+/* Grid surfaces (geodesics_heat_grid.c): the node positions of the grid padded by `pad`
+ * nodes on every side, continued linearly from its border cells ((w + 2 pad) × (h + 2 pad)
+ * nodes, 3 doubles each, *xyz owned by the caller); and the heat step's operator
+ * (2/3) Lc + (1/6) Lx over a W × H grid of positions with the lumped mass of its
+ * triangles (W·H entries). */
+gm_status gmi_heat_grid_pad(const gm_geosurface *s, int64_t pad, double **xyz, gm_error *err);
+gm_status gmi_heat_grid_operator(int64_t w, int64_t h, const double *xyz, double *mass,
+                                 gmi_spmat **out, gm_error *err);
 
 /* Make the triangulation tv (nt triangles over n vertices, positions xyz) intrinsically
  * Delaunay by edge flips (geodesics_idt.c) when more than min_share of its interior edges

@@ -260,10 +260,14 @@ static int64_t match_vertex(job *jb, uint32_t v, int64_t seed, float *q, double 
             /* Only a minimum within TH matters: searching below min(walk, TH) lets the
              * hierarchy reject a vertex that matches nothing after a few boxes, instead of
              * proving where its far-away nearest pixel is. */
-            double b2 = d2 < jb->th2 ? d2 : jb->th2;
-            int64_t bj = d2 < jb->th2 ? j : -1;
+            /* after the first pattern, the others only need to beat the best so far (its
+             * index kept, so that ties still go to the lower pixel index) */
+            double bound = best2 < jb->th2 ? best2 : jb->th2;
+            int64_t bound_j = best2 < jb->th2 ? best : -1;
+            double b2 = d2 < bound ? d2 : bound;
+            int64_t bj = d2 < bound ? j : bound_j;
             gmi_bvh_nearest(jb->bvh, q, r, pattern, &b2, &bj);
-            if (bj >= 0) {
+            if (bj >= 0 && bj != bound_j) {
                 if (bj == j && pp == 0)
                     atomic_fetch_add_explicit(&jb->walk_exact, 1, memory_order_relaxed);
                 j = bj;

@@ -103,7 +103,37 @@ static void test_allocation_failures(void)
     CHECK(gmt_fault_loop(create_body, NULL, GM_OK) >= 4);
 }
 
-GMT_MAIN(GMT_CASE(test_quad_splits_along_shorter_diagonal),
+static void test_adjacency_is_sorted_unique_and_symmetric(void)
+{
+    /* a quad and two triangles sharing edges, one vertex repeated across faces */
+    double p[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 2, 0, 0, 2, 1, 0, 9, 9, 9};
+    uint32_t off[] = {0, 4, 7, 10}, idx[] = {0, 1, 2, 3, 1, 4, 2, 4, 5, 2};
+    gm_mesh *m = NULL;
+    CHECK_OK(gm_mesh_create(p, 7, off, idx, 3, &m, NULL), NULL);
+    uint32_t *ao = NULL, *an = NULL;
+    CHECK_OK(gm_mesh_adjacency(m, &ao, &an, NULL), NULL);
+    const uint32_t expect_off[] = {0, 2, 5, 9, 11, 14, 16, 16};
+    const uint32_t expect_nb[] = {1, 3, 0, 2, 4, 1, 3, 4, 5, 0, 2, 1, 2, 5, 2, 4};
+    for (int v = 0; v <= 7; v++)
+        CHECK_EQ_INT(ao[v], expect_off[v]);
+    for (int q = 0; q < 16; q++)
+        CHECK_EQ_INT(an[q], expect_nb[q]);
+    for (uint32_t v = 0; v < 7; v++)
+        for (uint32_t q = ao[v]; q < ao[v + 1]; q++) {
+            CHECK(q == ao[v] || an[q - 1] < an[q]); /* sorted, unique */
+            uint32_t u = an[q];
+            int back = 0;
+            for (uint32_t r = ao[u]; r < ao[u + 1]; r++)
+                back |= an[r] == v;
+            CHECK(back); /* symmetric */
+        }
+    CHECK_EQ_INT(ao[7] - ao[6], 0); /* the unreferenced vertex has no neighbours */
+    gm_mesh_adjacency_free(ao, an);
+    gm_mesh_free(m);
+}
+
+GMT_MAIN(GMT_CASE(test_adjacency_is_sorted_unique_and_symmetric),
+         GMT_CASE(test_quad_splits_along_shorter_diagonal),
          GMT_CASE(test_nonconvex_polygon_ear_clipped_inside),
          GMT_CASE(test_repeated_corners_and_errors), GMT_CASE(test_digest_depends_on_content),
          GMT_CASE(test_allocation_failures))
