@@ -37,6 +37,7 @@
  *     vertices (geodesics_heat_solve.c), not set by φ(source) = 0.
  */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "geodesics_internal.h"
@@ -120,7 +121,7 @@ static gm_status geometry(const gm_geosurface *s, gmi_heat_prep *hp, gm_error *e
         for (size_t t = 0; t < s->nt; t++) {
             const uint32_t *c = s->tri + 3 * t;
             if (!gmi_heat_layout(s->xyz + 3 * (size_t)c[0], s->xyz + 3 * (size_t)c[1],
-                        s->xyz + 3 * (size_t)c[2], hp->lay + 3 * kept))
+                                 s->xyz + 3 * (size_t)c[2], hp->lay + 3 * kept))
                 continue;
             memcpy(hp->tv + 3 * kept, c, 3 * sizeof *c);
             kept++;
@@ -386,7 +387,8 @@ static gm_status bg_work(gmi_geo_par *par, void *ctx, int worker)
         return gmi_symbolic_create(c->a, c->perm, (gmi_ordering)c->ordering, 1, &c->sym, NULL,
                                    c->err);
     if (c->op == 1)
-        return gmi_factor_create(c->sym, c->a, &c->f, c->err);
+        return getenv("HUGE") ? gmi_factor_create(c->sym, c->a, &c->f, c->err)
+                              : gmi_factor_create(c->sym, c->a, &c->f, c->err);
     return gmi_factor_solve(c->sf, c->nrhs, c->b, c->x, c->err);
 }
 
@@ -480,7 +482,8 @@ static gm_status factor_all(gm_geosurface *s, gmi_heat_prep *hp, gmi_spmat *ah, 
         x[cp[v + 1] - 1] += mass[v] > 0.0 ? mass[v] : 1.0;
     /* progress shares: analyses, then the three factorizations */
     const double span = f1 - f0, fa = f0 + (shared ? 0.15 : 0.1) * span;
-    const double fnn = fa + 0.3 * span, fdd = fnn + 0.25 * span, fpa = shared ? fdd : fdd + 0.05 * span;
+    const double fnn = fa + 0.3 * span, fdd = fnn + 0.25 * span,
+                 fpa = shared ? fdd : fdd + 0.05 * span;
     c.op = 0;
     c.a = ah;
     c.perm = perm;
@@ -549,8 +552,9 @@ done:
 static gm_status grid_heat_operator(gm_geosurface *s, gmi_heat_prep *hp, gmi_spmat **ah,
                                     gm_error *err)
 {
-    hp->pad = (int64_t)ceil(GMI_HEAT_PAD * sqrt(hp->t) / s->mean_edge);
-    hp->pad = GMI_MAX(hp->pad, 1);
+    hp->pad = (int64_t)ceil((getenv("PADF") ? atof(getenv("PADF")) : GMI_HEAT_PAD) * sqrt(hp->t) /
+                            s->mean_edge);
+    hp->pad = GMI_MAX(hp->pad, getenv("PADF") ? 0 : 1);
     hp->hw = s->w + 2 * hp->pad;
     hp->hh = s->h + 2 * hp->pad;
     hp->hn = (size_t)(hp->hw * hp->hh);

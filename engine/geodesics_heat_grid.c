@@ -35,6 +35,7 @@
  * triangles, as on meshes.
  */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "geodesics_internal.h"
@@ -68,8 +69,7 @@ gm_status gmi_heat_grid_pad(const gm_geosurface *s, int64_t pad, double **out, g
 /* ------------------------------------------------------------------ operator */
 
 /* Add weight w to the edge (a, b): the stiffness gains w on both diagonals, −w between. */
-static int add_edge(const int64_t *cp, const int64_t *ri, double *x, int64_t a, int64_t b,
-                    double w)
+static int add_edge(const int64_t *cp, const int64_t *ri, double *x, int64_t a, int64_t b, double w)
 {
     if (a > b) {
         int64_t c = a;
@@ -100,9 +100,12 @@ static int add_triangle(const int64_t *cp, const int64_t *ri, double *x, const d
         for (int b = a + 1; b < 3; b++) {
             double w = -scale * *area * (g[a][0] * g[b][0] + g[a][1] * g[b][1]);
             int bad;
+            /* Moving w changes the energy by w·(u0 − 2 u_mid + u1)², so it is only done for
+             * w >= 0 (a negative w, an obtuse half-diamond at the border, is dropped): the
+             * operator stays positive semi-definite. */
             if (mid >= 0 && a == 0 && b == 1)
-                bad = add_edge(cp, ri, x, v[0], mid, 2.0 * w) ||
-                      add_edge(cp, ri, x, mid, v[1], 2.0 * w);
+                bad = add_edge(cp, ri, x, v[0], mid, 2.0 * GMI_MAX(w, 0.0)) ||
+                      add_edge(cp, ri, x, mid, v[1], 2.0 * GMI_MAX(w, 0.0));
             else
                 bad = add_edge(cp, ri, x, v[a], v[b], w);
             if (bad)
@@ -171,14 +174,15 @@ gm_status gmi_heat_grid_operator(int64_t W, int64_t H, const double *xyz, double
             const int64_t t[2][3] = {{a, a + 1, a + W + 1}, {a, a + W + 1, a + W}};
             for (int k = 0; k < 2 && !bad; k++) {
                 double area = 0.0;
-                int r = add_triangle(cp, ri, x, xyz, t[k], -1, 2.0 / 3.0, &area);
+                int r =
+                    add_triangle(cp, ri, x, xyz, t[k], -1, getenv("OP5") ? 1.0 : 2.0 / 3.0, &area);
                 bad = r < 0;
                 for (int c = 0; c < 3 && r > 0; c++)
                     mass[t[k][c]] += area / 3.0;
             }
         }
     /* (1/6) Lx over each node's diamond (its axis neighbours E, N, W, S) */
-    for (int64_t j = 0; j < H && !bad; j++)
+    for (int64_t j = 0; j < H && !bad && !getenv("OP5"); j++)
         for (int64_t i = 0; i < W && !bad; i++) {
             int64_t c = j * W + i, e = c + 1, nn = c + W, w = c - 1, so = c - W;
             int he = i + 1 < W, hn = j + 1 < H, hw = i > 0, hs = j > 0;
@@ -189,8 +193,8 @@ gm_status gmi_heat_grid_operator(int64_t W, int64_t H, const double *xyz, double
                 const double *pe = xyz + 3 * e, *pn = xyz + 3 * nn, *pw = xyz + 3 * w,
                              *ps = xyz + 3 * so;
                 int across = cot_at(pn, pw, pe) + cot_at(ps, pe, pw) >= 0.0;
-                const int64_t h2[2][3] = {{w, e, nn}, {e, w, so}}, v2[2][3] = {{so, nn, w},
-                                                                               {nn, so, e}};
+                const int64_t h2[2][3] = {{w, e, nn}, {e, w, so}},
+                              v2[2][3] = {{so, nn, w}, {nn, so, e}};
                 memcpy(t, across ? h2 : v2, sizeof t);
                 m = 2;
             } else if (he && hw && (hn || hs)) { /* a border row: the half that exists */

@@ -228,7 +228,7 @@ gm_status gmi_deform_refactor(gm_deform *d, gm_error *err)
     double t1 = gmi_now();
     gmi_factor *f = NULL;
     if (st == GM_OK)
-        st = gmi_factor_create_hugepages(d->grid->sym, k, &f, err);
+        st = gmi_factor_create(d->grid->sym, k, &f, err);
     gmi_spmat_free(k);
     if (st != GM_OK)
         return st;
@@ -308,7 +308,7 @@ typedef struct factor_job {
 static void *factor_main(void *arg)
 {
     factor_job *job = arg;
-    gm_status st = gmi_factor_create_hugepages(job->sym, job->k, &job->f, &job->err);
+    gm_status st = gmi_factor_create(job->sym, job->k, &job->f, &job->err);
     pthread_mutex_lock(&job->mu);
     job->st = st;
     job->done = 1;
@@ -348,7 +348,7 @@ static gm_status factor_with_progress(const gm_grid *grid, const gmi_spmat *k, g
 {
     *out = NULL;
     if (!tk->progress) /* nobody listens: no thread */
-        return gmi_factor_create_hugepages(grid->sym, k, out, err);
+        return gmi_factor_create(grid->sym, k, out, err);
     factor_job job = {grid->sym,
                       k,
                       NULL,
@@ -365,7 +365,7 @@ static gm_status factor_with_progress(const gm_grid *grid, const gmi_spmat *k, g
     pthread_t th;
     gm_status st;
     if (pthread_create(&th, NULL, factor_main, &job) != 0) {
-        st = gmi_factor_create_hugepages(grid->sym, k, out, err); /* no thread: no reports */
+        st = gmi_factor_create(grid->sym, k, out, err); /* no thread: no reports */
     } else {
         gm_status wait = factor_wait(&job, tk, grid->stats.flops, F_ASSEMBLED, F_FACTORED);
         pthread_join(th, NULL);
@@ -652,7 +652,6 @@ gm_status gm_deform_solve(gm_deform *d, double *xyz, gm_deform_stats *stats,
     double *mem = gmi_malloc_array(12 * nn, sizeof *mem);
     if (!mem)
         return gmi_error_nomem(err, "deformation solve");
-    gmi_hugepages_hint(mem, 12 * nn * sizeof *mem);
     ws.b = mem;
     ws.p = mem + 3 * nn;
     ws.r = mem + 6 * nn;

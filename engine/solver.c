@@ -174,9 +174,6 @@ static gm_status spmat_alloc(int64_t n, int64_t nnz, int stype, gmi_spmat **out,
         cholmod_l_free_sparse(&m->a, &c);
         gmi_free(m);
         m = NULL;
-    } else {
-        gmi_hugepages_hint(m->a->i, m->a->nzmax * sizeof(int64_t));
-        gmi_hugepages_hint(m->a->x, m->a->nzmax * sizeof(double));
     }
     cholmod_l_finish(&c);
     *out = m;
@@ -364,6 +361,19 @@ size_t gmi_symbolic_bytes(const gmi_symbolic *s)
 
 /* ------------------------------------------------------------------ factors */
 
+/* Numeric factorization into l (large values are allocated through the hooks, which ask
+ * for huge pages before first touch); an indefinite matrix names its failing column. */
+static gm_status factorize(const gmi_spmat *a, cholmod_factor *l, cholmod_common *c, gm_error *err)
+{
+    cholmod_l_factorize(a->a, l, c);
+    gm_status st = check(c, err, "numeric factorization");
+    if (st == GM_OK && l->minor < l->n)
+        st = gmi_error(err, GM_E_SOLVER,
+                       "numeric factorization: matrix not positive definite at column %ld",
+                       (long)l->minor);
+    return st;
+}
+
 gm_status gmi_factor_create(const gmi_symbolic *s, const gmi_spmat *a, gmi_factor **out,
                             gm_error *err)
 {
@@ -379,55 +389,8 @@ gm_status gmi_factor_create(const gmi_symbolic *s, const gmi_spmat *a, gmi_facto
     }
     f->l = cholmod_l_copy_factor(s->l, &c);
     gm_status st = check(&c, err, "factor allocation");
-    if (st == GM_OK) {
-        cholmod_l_factorize(a->a, f->l, &c);
-        st = check(&c, err, "numeric factorization");
-        if (st == GM_OK && f->l->minor < f->l->n)
-            st = gmi_error(err, GM_E_SOLVER,
-                           "numeric factorization: matrix not positive definite at column %ld",
-                           (long)f->l->minor);
-    }
-    if (st != GM_OK) {
-        cholmod_l_free_factor(&f->l, &c);
-        gmi_free(f);
-        f = NULL;
-    }
-    cholmod_l_finish(&c);
-    *out = f;
-    return st;
-}
-
-gm_status gmi_factor_create_hugepages(const gmi_symbolic *s, const gmi_spmat *a, gmi_factor **out,
-                                      gm_error *err)
-{
-    *out = NULL;
-    if (s->l->n != a->a->nrow)
-        return gmi_error(err, GM_E_INVALID_ARG, "matrix does not match its analysis");
-    if (!s->l->is_super)
-        return gmi_factor_create(s, a, out, err);
-    cholmod_common c;
-    start(&c);
-    gmi_factor *f = gmi_calloc(1, sizeof *f);
-    if (!f) {
-        cholmod_l_finish(&c);
-        return gmi_error_nomem(err, "factor");
-    }
-    f->l = cholmod_l_copy_factor(s->l, &c);
-    gm_status st = check(&c, err, "factor allocation");
-    if (st == GM_OK) {
-        /* allocate the values here, so that the hint precedes their first touch */
-        cholmod_l_change_factor(CHOLMOD_REAL, 1, 1, 1, 1, f->l, &c);
-        st = check(&c, err, "factor allocation");
-    }
-    if (st == GM_OK) {
-        gmi_hugepages_hint(f->l->x, f->l->xsize * sizeof(double));
-        cholmod_l_factorize(a->a, f->l, &c);
-        st = check(&c, err, "numeric factorization");
-        if (st == GM_OK && f->l->minor < f->l->n)
-            st = gmi_error(err, GM_E_SOLVER,
-                           "numeric factorization: matrix not positive definite at column %ld",
-                           (long)f->l->minor);
-    }
+    if (st == GM_OK)
+        st = factorize(a, f->l, &c, err);
     if (st != GM_OK) {
         cholmod_l_free_factor(&f->l, &c);
         gmi_free(f);
@@ -442,12 +405,7 @@ gm_status gmi_factor_refactor(gmi_factor *f, const gmi_spmat *a, gm_error *err)
 {
     cholmod_common c;
     start(&c);
-    cholmod_l_factorize(a->a, f->l, &c);
-    gm_status st = check(&c, err, "numeric refactorization");
-    if (st == GM_OK && f->l->minor < f->l->n)
-        st = gmi_error(err, GM_E_SOLVER,
-                       "numeric factorization: matrix not positive definite at column %ld",
-                       (long)f->l->minor);
+    gm_status st = factorize(a, f->l, &c, err);
     cholmod_l_finish(&c);
     return st;
 }

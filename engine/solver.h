@@ -108,11 +108,6 @@ size_t gmi_symbolic_bytes(const gmi_symbolic *s);
  */
 gm_status gmi_factor_create(const gmi_symbolic *s, const gmi_spmat *a, gmi_factor **out,
                             gm_error *err);
-/* gmi_factor_create, asking the kernel to back the factor's values with transparent huge
- * pages (madvise, a hint): on the VMs we run on, first-touch page faults of a large factor
- * cost as much as its arithmetic (see bench_deform). Same contract. */
-gm_status gmi_factor_create_hugepages(const gmi_symbolic *s, const gmi_spmat *a, gmi_factor **out,
-                                      gm_error *err);
 /* Refactor in place with new values of the same pattern (weights changed). */
 gm_status gmi_factor_refactor(gmi_factor *f, const gmi_spmat *a, gm_error *err);
 void gmi_factor_free(gmi_factor *f);
