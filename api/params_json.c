@@ -152,10 +152,11 @@ json_t *api_params_to_json(const gm_params *p)
         if (p->outputs & b)
             json_array_append_new(outs, json_string(gm_output_name(b)));
     return json_pack(
-        "{s:s, s:f, s:f, s:f, s:[f,f], s:s, s:f, s:b, s:s, s:o, s:i, s:s, s:i}", "smoothness",
+        "{s:s, s:f, s:f, s:f, s:[f,f], s:s, s:f, s:b, s:s, s:o, s:i, s:s, s:i, s:s}", "smoothness",
         gm_smoothness_name(p->smoothness), "omega", p->omega, "sigma", p->sigma, "threshold",
         p->threshold, "mismatch_ratio", p->mismatch_ratio[0], p->mismatch_ratio[1], "geodesics",
         gm_geodesic_method_name(p->geodesics.method), "heat_time", p->geodesics.heat_time,
         "subpixel", p->subpixel, "uv_fill", gm_uv_fill_name(p->uv_fill), "outputs", outs, "threads",
-        p->threads, "outliers", p->keep_outliers ? "keep" : "drop", "image_step", p->image_step);
+        p->threads, "outliers", p->keep_outliers ? "keep" : "drop", "image_step", p->image_step,
+        "folds", p->keep_folds ? "keep" : "drop");
 }

@@ -37,7 +37,6 @@
  *     vertices (geodesics_heat_solve.c), not set by φ(source) = 0.
  */
 #include <math.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "geodesics_internal.h"
@@ -387,8 +386,7 @@ static gm_status bg_work(gmi_geo_par *par, void *ctx, int worker)
         return gmi_symbolic_create(c->a, c->perm, (gmi_ordering)c->ordering, 1, &c->sym, NULL,
                                    c->err);
     if (c->op == 1)
-        return getenv("HUGE") ? gmi_factor_create(c->sym, c->a, &c->f, c->err)
-                              : gmi_factor_create(c->sym, c->a, &c->f, c->err);
+        return gmi_factor_create(c->sym, c->a, &c->f, c->err);
     return gmi_factor_solve(c->sf, c->nrhs, c->b, c->x, c->err);
 }
 
@@ -552,9 +550,8 @@ done:
 static gm_status grid_heat_operator(gm_geosurface *s, gmi_heat_prep *hp, gmi_spmat **ah,
                                     gm_error *err)
 {
-    hp->pad = (int64_t)ceil((getenv("PADF") ? atof(getenv("PADF")) : GMI_HEAT_PAD) * sqrt(hp->t) /
-                            s->mean_edge);
-    hp->pad = GMI_MAX(hp->pad, getenv("PADF") ? 0 : 1);
+    hp->pad = (int64_t)ceil(GMI_HEAT_PAD * sqrt(hp->t) / s->mean_edge);
+    hp->pad = GMI_MAX(hp->pad, 1);
     hp->hw = s->w + 2 * hp->pad;
     hp->hh = s->h + 2 * hp->pad;
     hp->hn = (size_t)(hp->hw * hp->hh);

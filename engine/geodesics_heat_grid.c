@@ -11,12 +11,16 @@
  *      a second image is as close as the source and bends ∇ log u (3.0 px of error 3 px from
  *      the border of a 512² grid, 7.9 px at the far corner of a 1024² grid from a corner
  *      source). The heat step therefore runs on the grid extended by `pad` rows and columns
- *      of nodes on every side (GMI_HEAT_PAD·√t), extrapolated linearly from the border cells
- *      (exact for a flat or an isometrically bent sheet, whose border cells are the
- *      unrolled lattice). Every second image is then at least 2·pad farther than the source
- *      from any node of the grid itself, a weight of e^(−2·GMI_HEAT_PAD) ≈ 3e-4. The
- *      direction field and the Poisson solve stay on the grid itself (X is right there;
- *      X in the padding is not, and a Poisson solve over it spreads its error inwards).
+ *      of nodes on every side (GMI_HEAT_PAD·√t), continued by odd reflection through the
+ *      border nodes, x(−k) = 2·x(0) − x(k): a flat sheet continues as the same lattice, a
+ *      sheet bent along the border as the mirrored bend (isometric again), and irregular
+ *      border cells are not amplified as by a linear continuation (k times the border
+ *      cell's edge: ±0.3 px of jitter became a folded padding and 1.6 px of error along a
+ *      ragged border, 0.3 px with reflections). Every second image is then at least 2·pad
+ *      farther than the source from any node of the grid itself, a weight of
+ *      e^(−2·GMI_HEAT_PAD) ≈ 3e-4. The direction field and the Poisson solve stay on
+ *      the grid itself (X is right there; X in the padding is not, and a Poisson solve
+ *      over it spreads its error inwards).
  *
  *   2. The isotropic operator. On a square lattice the cotan Laplacian is the 5-point
  *      stencil, whose heat kernel decays faster along the axes than along the diagonals:
@@ -35,12 +39,36 @@
  * triangles, as on meshes.
  */
 #include <math.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "geodesics_internal.h"
 
 /* ------------------------------------------------------------------ padding */
+
+/* Node i of a line of n >= 2 nodes (positions x0 + k·stride) continued beyond both ends by
+ * odd reflection through the end nodes: x(−i) = 2 x(0) − x(i), x(n−1+i) = 2 x(n−1) − x(n−1−i),
+ * repeated when the line is shorter than the continuation. */
+static void reflect(const double *x0, int64_t stride, int64_t n, int64_t i, double *out)
+{
+    double acc[3] = {0.0, 0.0, 0.0}, sign = 1.0;
+    for (;;) {
+        const double *end;
+        if (i < 0) {
+            end = x0;
+            i = -i;
+        } else if (i > n - 1) {
+            end = x0 + (n - 1) * stride;
+            i = 2 * (n - 1) - i;
+        } else {
+            break;
+        }
+        for (int d = 0; d < 3; d++)
+            acc[d] += sign * 2.0 * end[d];
+        sign = -sign;
+    }
+    for (int d = 0; d < 3; d++)
+        out[d] = acc[d] + sign * x0[i * stride + d];
+}
 
 gm_status gmi_heat_grid_pad(const gm_geosurface *s, int64_t pad, double **out, gm_error *err)
 {
@@ -49,20 +77,17 @@ gm_status gmi_heat_grid_pad(const gm_geosurface *s, int64_t pad, double **out, g
     *out = xyz;
     if (!xyz)
         return gmi_error_nomem(err, "heat method padded grid");
-    for (int64_t pj = 0; pj < PH; pj++)
-        for (int64_t pi = 0; pi < PW; pi++) {
-            /* the nearest node of the grid, continued along its border cells' edges */
-            int64_t i = pi - pad, j = pj - pad;
-            int64_t ci = GMI_MIN(GMI_MAX(i, 0), W - 1), cj = GMI_MIN(GMI_MAX(j, 0), H - 1);
-            const double *c = s->xyz + 3 * (cj * W + ci);
-            const double *dx0 = i < 0 ? c : c - 3, *dx1 = i < 0 ? c + 3 : c;
-            const double *dy0 = j < 0 ? c : c - 3 * W, *dy1 = j < 0 ? c + 3 * W : c;
-            double a = (double)(i - ci), b = (double)(j - cj);
-            double *p = xyz + 3 * (pj * PW + pi);
-            for (int d = 0; d < 3; d++)
-                p[d] = c[d] + (a != 0.0 ? a * (dx1[d] - dx0[d]) : 0.0) +
-                       (b != 0.0 ? b * (dy1[d] - dy0[d]) : 0.0);
-        }
+    /* the rows of the grid, continued along the row, then every column along the column (the
+     * corners are the reflections of the reflected rows) */
+    for (int64_t j = 0; j < H; j++)
+        for (int64_t pi = 0; pi < PW; pi++)
+            reflect(s->xyz + 3 * j * W, 3, W, pi - pad, xyz + 3 * ((j + pad) * PW + pi));
+    for (int64_t pj = 0; pj < PH; pj++) {
+        if (pj >= pad && pj < pad + H)
+            continue;
+        for (int64_t pi = 0; pi < PW; pi++)
+            reflect(xyz + 3 * (pad * PW + pi), 3 * PW, H, pj - pad, xyz + 3 * (pj * PW + pi));
+    }
     return GM_OK;
 }
 
@@ -174,15 +199,14 @@ gm_status gmi_heat_grid_operator(int64_t W, int64_t H, const double *xyz, double
             const int64_t t[2][3] = {{a, a + 1, a + W + 1}, {a, a + W + 1, a + W}};
             for (int k = 0; k < 2 && !bad; k++) {
                 double area = 0.0;
-                int r =
-                    add_triangle(cp, ri, x, xyz, t[k], -1, getenv("OP5") ? 1.0 : 2.0 / 3.0, &area);
+                int r = add_triangle(cp, ri, x, xyz, t[k], -1, 2.0 / 3.0, &area);
                 bad = r < 0;
                 for (int c = 0; c < 3 && r > 0; c++)
                     mass[t[k][c]] += area / 3.0;
             }
         }
     /* (1/6) Lx over each node's diamond (its axis neighbours E, N, W, S) */
-    for (int64_t j = 0; j < H && !bad && !getenv("OP5"); j++)
+    for (int64_t j = 0; j < H && !bad; j++)
         for (int64_t i = 0; i < W && !bad; i++) {
             int64_t c = j * W + i, e = c + 1, nn = c + W, w = c - 1, so = c - W;
             int he = i + 1 < W, hn = j + 1 < H, hw = i > 0, hs = j > 0;

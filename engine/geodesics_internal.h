@@ -221,7 +221,7 @@ static inline int64_t gmi_csc_find(const int64_t *cp, const int64_t *ri, int64_t
 }
 
 /* Grid surfaces (geodesics_heat_grid.c): the node positions of the grid padded by `pad`
- * nodes on every side, continued linearly from its border cells ((w + 2 pad) × (h + 2 pad)
+ * nodes on every side, continued by odd reflection through its border ((w + 2 pad) × (h + 2 pad)
  * nodes, 3 doubles each, *xyz owned by the caller); and the heat step's operator
  * (2/3) Lc + (1/6) Lx over a W × H grid of positions with the lumped mass of its
  * triangles (W·H entries). */

@@ -1,13 +1,17 @@
 /*
- * Geodesic distances on image grids (SPEC section 2, step 2), against closed forms:
+ * Geodesic distances on image grids (SPEC section 2, step 2), against closed forms, for
+ * both methods (issue 3):
  *   - a flat 512² grid and the same grid bent isometrically into a 120° cylinder arc
- *     (unrolled distance): mean relative error <= 0.5 %, max absolute <= 2 px, both methods;
+ *     (unrolled distance), sources inside and 3 px from the border: mean relative error
+ *     <= 0.5 %, max absolute <= 2 px;
  *   - fractional pixel sources: the distance is measured from that exact point;
- *   - a corner source on a flat 1024² grid: no zero-gradient triangles (the heat method's
- *     underflow) and the same bounds. The heat method misses the 2 px bound there (the
- *     Neumann reflection at the far borders, about 8 px at the far corner) and is held to
- *     the regression bound below; fast marching meets it. 2048² is in
- *     test_geodesics_large.c.
+ *   - corner sources on a flat 1024² grid: no zero-gradient triangles (the heat method's
+ *     underflow) and the same bounds. 2048² is in test_geodesics_large.c.
+ * The heat method's border and corner cases are the ones its padded heat step is for
+ * (geodesics_heat_grid.c; before it: 3.0 px 3 px from the border, 7.9 px at the far corner
+ * of 1024²); measured now at most 0.12 px and 0.02 px, so the heat method is held to
+ * HEAT_MAX = 0.5 px, which a return of the border reflections (or of the 5-point stencil's
+ * anisotropy, 1 px at the far corner of 1024²) would fail.
  * Grid node (i, j) is at pixel centre (i + 0.5, j + 0.5), spacing 1.
  */
 #include <geomask/geodesics.h>
@@ -45,7 +49,9 @@ typedef struct errs {
 
 static errs check_field(const float *d, int w, int h, double chord, const gm_geosource *src)
 {
-    double gx = src->x - 0.5, gy = src->y - 0.5, sum = 0.0, mx = 0.0;
+    /* a pixel position beyond the outer nodes is clamped onto them */
+    double gx = fmin(fmax(src->x - 0.5, 0.0), w - 1.0), gy = fmin(fmax(src->y - 0.5, 0.0), h - 1.0);
+    double sum = 0.0, mx = 0.0;
     long cnt = 0;
     for (int j = 0; j < h; j++)
         for (int i = 0; i < w; i++) {
@@ -87,24 +93,24 @@ static void run(int w, int h, double arc, const gm_geosource *src, size_t k,
     free(xyz);
 }
 
+/* Two inside, one 3 px from the left border (and 11 px from the top). */
 static const gm_geosource SOURCES[3] = {
     {.x = 256.0, .y = 256.0}, {.x = 100.37, .y = 391.81}, {.x = 3.5, .y = 500.25}};
 
-/* The heat method meets 2 px for sources away from the border; 3 px from it, the
- * boundary conditions bend its direction field (3.0 px measured, held to 4). */
+/* The requirement is 2 px; the heat method is held to HEAT_MAX. */
+#define HEAT_MAX 0.5
+
 static void test_flat_512(void)
 {
     run(512, 512, 0.0, SOURCES, 3, GM_GEODESICS_FMM, 2.0, "flat 512");
-    run(512, 512, 0.0, SOURCES, 2, GM_GEODESICS_HEAT, 2.0, "flat 512");
-    run(512, 512, 0.0, SOURCES + 2, 1, GM_GEODESICS_HEAT, 4.0, "flat 512 near the border");
+    run(512, 512, 0.0, SOURCES, 3, GM_GEODESICS_HEAT, HEAT_MAX, "flat 512");
 }
 
 static void test_cylinder_512(void)
 {
     const double arc = 2.0 * 3.14159265358979323846 / 3.0;
     run(512, 512, arc, SOURCES, 3, GM_GEODESICS_FMM, 2.0, "cylinder 512");
-    run(512, 512, arc, SOURCES, 2, GM_GEODESICS_HEAT, 2.0, "cylinder 512");
-    run(512, 512, arc, SOURCES + 2, 1, GM_GEODESICS_HEAT, 4.0, "cylinder 512 near the border");
+    run(512, 512, arc, SOURCES, 3, GM_GEODESICS_HEAT, HEAT_MAX, "cylinder 512");
 }
 
 /* Fractional sources: the distance is from that very point, to well under a pixel. */
@@ -143,12 +149,13 @@ static void test_fractional_sources(void)
     free(xyz);
 }
 
+/* Corners on either side of the cells' diagonal (its lumped mass is 1/3 or 1/6 of a cell
+ * there); a pixel position beyond the last node is clamped onto the corner. */
 static void test_corner_1024(void)
 {
-    const gm_geosource corner = {.x = 0.5, .y = 0.5};
-    run(1024, 1024, 0.0, &corner, 1, GM_GEODESICS_FMM, 2.0, "corner 1024");
-    /* measured 7.9 px at the far corner: the heat method does not meet 2 px here */
-    run(1024, 1024, 0.0, &corner, 1, GM_GEODESICS_HEAT, 10.0, "corner 1024");
+    const gm_geosource corner[2] = {{.x = 0.5, .y = 0.5}, {.x = 1023.9, .y = 0.1}};
+    run(1024, 1024, 0.0, corner, 2, GM_GEODESICS_FMM, 2.0, "corner 1024");
+    run(1024, 1024, 0.0, corner, 2, GM_GEODESICS_HEAT, HEAT_MAX, "corner 1024");
 }
 
 GMT_MAIN(GMT_CASE(test_flat_512), GMT_CASE(test_cylinder_512), GMT_CASE(test_fractional_sources),

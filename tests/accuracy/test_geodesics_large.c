@@ -1,9 +1,10 @@
 /*
- * Geodesic distances on a flat 2048² grid from a corner source (SPEC section 2, step 2):
- * distances up to 2896 px, where a heat solution with t = h² would underflow. Fast
- * marching (the default method for grids this size): mean relative error <= 0.5 %, max
- * <= 2 px, every pixel reached. The heat method is not run at this size here: its three
- * factorizations of 4.2M unknowns take about 10 GB; bench/bench_geodesics.c measures it.
+ * Geodesic distances on a flat 2048² grid from corner sources (SPEC section 2, step 2, issue
+ * 3): distances up to 2896 px, where a heat solution with t = h² would underflow. Both
+ * methods: mean relative error <= 0.5 %, max <= 2 px, every pixel reached (and for heat no
+ * zero-gradient triangle). The heat method's three factorizations of 4.2M unknowns take
+ * about 11 GB (12 GB under ASan) and a minute and a half: its case is skipped when the
+ * machine has less memory available than that, rather than pushed out of memory.
  */
 #include <geomask/geodesics.h>
 #include <geomask/geomask.h>
@@ -11,7 +12,7 @@
 #include "geodesics_internal.h"
 #include "harness.h"
 
-static void test_corner_2048_fmm(void)
+static void corner_2048(gm_geodesic_method method)
 {
     const int n = 2048;
     double *xyz = malloc(sizeof *xyz * 3 * (size_t)n * n);
@@ -22,14 +23,18 @@ static void test_corner_2048_fmm(void)
             p[1] = j;
             p[2] = 0.0;
         }
-    gm_geodesic_params p = {.method = GM_GEODESICS_FMM};
+    gm_geodesic_params p = {.method = method};
     gm_geosurface *s = NULL;
     gm_error err;
     CHECK_OK(gm_geosurface_from_grid(n, n, xyz, &p, &s, &err), &err);
     free(xyz);
     const gm_geosource src[2] = {{.x = 0.5, .y = 0.5}, {.x = 2047.9, .y = 0.1}};
     float *d = malloc(sizeof *d * 2 * (size_t)n * n);
-    CHECK_OK(gm_geodesics_compute(s, src, 2, d, GM_STAGE_GEODESICS_IMAGE, NULL, &err), &err);
+    gmi_geo_stats st;
+    CHECK_OK(gmi_geodesics_compute_ex(s, src, 2, d, GM_STAGE_GEODESICS_IMAGE, NULL, &st, &err),
+             &err);
+    CHECK_EQ_INT(st.zero_gradient, 0);
+    CHECK_EQ_INT(st.nonpositive_u, 0);
     for (int k = 0; k < 2; k++) {
         /* pixel positions outside the node rectangle are clamped onto it */
         double gx = fmin(fmax(src[k].x - 0.5, 0.0), n - 1.0);
@@ -47,8 +52,8 @@ static void test_corner_2048_fmm(void)
                     cnt++;
                 }
             }
-        fprintf(stderr, "  corner 2048 fmm source %d: mean relative %.5f %%, max %.4f px\n", k,
-                100.0 * sum / (double)cnt, mx);
+        fprintf(stderr, "  corner 2048 %s source %d: mean relative %.5f %%, max %.4f px\n",
+                gm_geodesic_method_name(method), k, 100.0 * sum / (double)cnt, mx);
         CHECK_EQ_INT(unreached, 0);
         CHECK(sum / (double)cnt <= 0.005);
         CHECK(mx <= 2.0);
@@ -57,4 +62,31 @@ static void test_corner_2048_fmm(void)
     gm_geosurface_free(s);
 }
 
-GMT_MAIN(GMT_CASE(test_corner_2048_fmm))
+static void test_corner_2048_fmm(void)
+{
+    corner_2048(GM_GEODESICS_FMM);
+}
+
+/* MemAvailable of /proc/meminfo in GiB (0 when unknown). */
+static double available_gib(void)
+{
+    FILE *f = fopen("/proc/meminfo", "r");
+    char line[256];
+    double kib = 0.0;
+    while (f && fgets(line, sizeof line, f))
+        if (sscanf(line, "MemAvailable: %lf kB", &kib) == 1)
+            break;
+    if (f)
+        fclose(f);
+    return kib / 1048576.0;
+}
+
+static void test_corner_2048_heat(void)
+{
+    double gib = available_gib();
+    if (gib < 13.0)
+        GMT_SKIP("heat on 2048² needs about 12 GiB; %.1f GiB available", gib);
+    corner_2048(GM_GEODESICS_HEAT);
+}
+
+GMT_MAIN(GMT_CASE(test_corner_2048_fmm), GMT_CASE(test_corner_2048_heat))

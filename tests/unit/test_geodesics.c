@@ -136,17 +136,96 @@ static void test_flat_grid(void)
                         cnt++;
                     }
                 }
+        fprintf(stderr, "  %s: mean relative %.4f %%, max %.3f\n",
+                gm_geodesic_method_name(p.method), 100.0 * sum / cnt, mx);
         if (method == GM_GEODESICS_FMM) {
             CHECK_MSG(mx < 1e-4, "fmm max error %g", mx);
         } else {
-            CHECK_MSG(sum / cnt < 0.01, "heat mean relative error %g", sum / cnt);
-            /* the boundary is within a few √t everywhere on so small a grid */
-            CHECK_MSG(mx < 3.0, "heat max error %g", mx);
+            /* the boundary is within a few √t everywhere on so small a grid, and the corner
+             * source sits on it: the padded heat step keeps both at the interior's accuracy */
+            CHECK_MSG(sum / cnt < 0.002, "heat mean relative error %g", sum / cnt);
+            CHECK_MSG(mx < 0.25, "heat max error %g", mx);
         }
         free(d);
         gm_geosurface_free(s);
     }
     free(xyz);
+}
+
+/* The point of a grid's triangulated surface at pixel position (x, y) (as the engine takes
+ * it: barycentric in the cell's triangle on either side of the diagonal). */
+static void grid_point(const double *xyz, int w, int h, double x, double y, double *p)
+{
+    double gx = x - 0.5, gy = y - 0.5;
+    /* a point on the last row or column of nodes belongs to the cell before it */
+    int i0 = (int)fmin(floor(gx), w - 2.0), j0 = (int)fmin(floor(gy), h - 2.0);
+    double fx = gx - i0, fy = gy - j0;
+    const double *a = xyz + 3 * (j0 * w + i0), *b = a + 3, *c = a + 3 * w + 3, *d = a + 3 * w;
+    for (int k = 0; k < 3; k++)
+        p[k] = fx >= fy ? (1.0 - fx) * a[k] + (fx - fy) * b[k] + fy * c[k]
+                        : (1.0 - fy) * a[k] + fx * c[k] + (fy - fx) * d[k];
+}
+
+/* Planar grids unlike the square lattice, heat against the straight distance: jittered nodes
+ * (obtuse triangles, a ragged border that paths hardly bend round), a border column
+ * collapsed onto its neighbour (zero-area cells, which the padding continues), a sheared
+ * and tilted sheet, and the smallest grids (where the padding is most of the heat step). */
+static void test_irregular_grids(void)
+{
+    enum { W = 40, H = 30 };
+    /* measured 0.32, 1.26, 0.18, 0.27, 0.50 px (before the padded heat step: 2.6, 2.3, 2.2,
+     * 0.27, 0.60). The collapsed column's reflection is collapsed too, so the column next to
+     * it is a border without padding; the smallest grids are all within √t of the source,
+     * where the heat method's φ is rounded. */
+    const double bound[5] = {0.5, 1.5, 0.3, 0.4, 0.7};
+    for (int kind = 0; kind < 5; kind++) {
+        int w = kind == 3 ? 2 : kind == 4 ? 3 : W, h = kind >= 3 ? 2 : H;
+        double *xyz = flat_grid(w, h);
+        unsigned r = 12345;
+        for (int v = 0; v < w * h; v++) {
+            double *q = xyz + 3 * v;
+            if (kind == 0) {
+                for (int d = 0; d < 2; d++) {
+                    r = r * 1103515245u + 12345u;
+                    q[d] += 0.6 * ((double)(r >> 8) / 16777216.0 - 0.5);
+                }
+            } else if (kind == 1 && v % w == 0) {
+                q[0] = 1.0;
+            } else if (kind == 2) {
+                q[0] += 0.4 * q[1];
+                q[2] = 0.2 * q[0];
+            }
+        }
+        /* an interior point and the corner of the cells that are not collapsed */
+        const gm_geosource src[2] = {{.x = 0.3 * w, .y = 0.6 * h}, {.x = 1.5, .y = h - 0.5}};
+        gm_geodesic_params p = {.method = GM_GEODESICS_HEAT};
+        gm_geosurface *s = NULL;
+        gm_error err;
+        CHECK_OK(gm_geosurface_from_grid(w, h, xyz, &p, &s, &err), &err);
+        float *d = malloc(sizeof *d * 2 * (size_t)(w * h));
+        gmi_geo_stats st;
+        CHECK_OK(gmi_geodesics_compute_ex(s, src, 2, d, GM_STAGE_GEODESICS_IMAGE, NULL, &st, &err),
+                 &err);
+        CHECK_EQ_INT(st.nonpositive_u, 0);
+        CHECK_EQ_INT(st.zero_gradient, 0);
+        double mx = 0.0;
+        for (int k = 0; k < 2; k++) {
+            double ps[3];
+            grid_point(xyz, w, h, src[k].x, src[k].y, ps);
+            for (int v = 0; v < w * h; v++) {
+                double e[3];
+                for (int c = 0; c < 3; c++)
+                    e[c] = xyz[3 * v + c] - ps[c];
+                double ex = sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+                mx = fmax(mx, fabs((double)d[k * w * h + v] - ex));
+            }
+        }
+        fprintf(stderr, "  irregular grid %d (%d x %d): heat max error %.3f\n", kind, w, h, mx);
+        CHECK_MSG(mx <= bound[kind], "grid %d: heat max error %g", kind, mx);
+        free(d);
+        gm_geosurface_free(s);
+        free(xyz);
+    }
 }
 
 /* Two separate patches: the other one is unreachable (+INFINITY, never 0). */
@@ -579,9 +658,10 @@ static void test_every_allocation_failure_is_nomem(void)
     gm_mesh_free(m);
 }
 
-GMT_MAIN(GMT_CASE(test_method_names), GMT_CASE(test_flat_grid), GMT_CASE(test_two_components),
-         GMT_CASE(test_polygons_match_triangulation), GMT_CASE(test_degenerate_meshes),
-         GMT_CASE(test_isolated_source), GMT_CASE(test_invalid_arguments),
-         GMT_CASE(test_progress_and_cancel), GMT_CASE(test_threads_and_reuse),
-         GMT_CASE(test_field_roundtrip), GMT_CASE(test_field_keys), GMT_CASE(test_field_of_a_mesh),
+GMT_MAIN(GMT_CASE(test_method_names), GMT_CASE(test_flat_grid), GMT_CASE(test_irregular_grids),
+         GMT_CASE(test_two_components), GMT_CASE(test_polygons_match_triangulation),
+         GMT_CASE(test_degenerate_meshes), GMT_CASE(test_isolated_source),
+         GMT_CASE(test_invalid_arguments), GMT_CASE(test_progress_and_cancel),
+         GMT_CASE(test_threads_and_reuse), GMT_CASE(test_field_roundtrip),
+         GMT_CASE(test_field_keys), GMT_CASE(test_field_of_a_mesh),
          GMT_CASE(test_every_allocation_failure_is_nomem))
