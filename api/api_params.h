@@ -14,9 +14,13 @@
  * Apply the members of `obj` (a JSON object; NULL = nothing) to `p` (start from
  * gm_params_init). Unknown members and wrong types are GM_E_PARSE with a message naming
  * the member ("params.omega: expected a number, got a string"); values out of range are
- * GM_E_INVALID_ARG (gm_params_check's message).
+ * GM_E_INVALID_ARG (gm_params_check's message). On failure `where` (optional, `cap`
+ * bytes) gets the JSON pointer of the failing member relative to `obj` ("/omega",
+ * "/outputs/2"), or "" when the object as a whole is wrong, so a caller can point
+ * `errors[].pointer` at it.
  */
-gm_status api_params_from_json(const json_t *obj, gm_params *p, gm_error *err);
+gm_status api_params_from_json(const json_t *obj, gm_params *p, char *where, size_t cap,
+                               gm_error *err);
 
 /* The parameters as a JSON object (all of them, defaults included). */
 json_t *api_params_to_json(const gm_params *p);

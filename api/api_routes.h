@@ -39,6 +39,7 @@ typedef struct api_config {
     int max_wait;        /* cap of ?wait=N long-polls, seconds */
     int retry_after;     /* Retry-After seconds for 429/503 */
     int keepalive_ms;    /* SSE keep-alive comment after this much silence (0: 15 s) */
+    int engine_threads;  /* params.threads of every job: the server decides (0: as submitted) */
     const char *openapi; /* the OpenAPI document served at /v1/openapi.json */
     size_t openapi_len;
 } api_config;

@@ -112,7 +112,7 @@ gm_status api_job_inputs(const char *constraints_json, const char *params_json, 
         snprintf(err->msg, sizeof err->msg, "stored params: %s", je.text);
         return GM_E_PARSE;
     }
-    st = api_params_from_json(obj, p, err);
+    st = api_params_from_json(obj, p, NULL, 0, err);
     json_decref(obj);
     if (st != GM_OK) {
         free(*c);

@@ -65,35 +65,15 @@ static json_t *degrees(const gm_mesh *mesh, const gm_mesh_summary *s)
     return o;
 }
 
-/* "3 unreferenced vertices (in no face)"; nonzero on failure. */
-static int warn(json_t *a, int64_t n, const char *one, const char *many, const char *why)
-{
-    if (n <= 0)
-        return 0;
-    char text[160];
-    snprintf(text, sizeof text, "%lld %s%s", (long long)n, n == 1 ? one : many, why);
-    return json_array_append_new(a, json_string(text)) != 0;
-}
-
 static json_t *warnings(const gm_mesh_summary *s)
 {
     json_t *a = json_array();
-    if (!a)
-        return NULL;
-    int bad = warn(a, s->unreferenced_vertices, "unreferenced vertex", "unreferenced vertices",
-                   " (in no face)") ||
-              warn(a, s->degenerate_faces, "degenerate face", "degenerate faces", " (zero area)") ||
-              warn(a, s->non_manifold_edges, "non-manifold edge", "non-manifold edges",
-                   " (used by more than two faces)") ||
-              warn(a, s->non_manifold_vertices, "non-manifold vertex", "non-manifold vertices",
-                   " (faces around them form several fans)") ||
-              warn(a, s->components > 1 ? s->components : 0, "", "connected components", "") ||
-              warn(a, s->inconsistent_edges, "inconsistently oriented edge",
-                   "inconsistently oriented edges", " (both faces run the same way)");
-    if (bad) {
-        json_decref(a);
-        return NULL;
-    }
+    char text[160];
+    for (size_t i = 0; a && gm_mesh_summary_warning(s, i, text, sizeof text); i++)
+        if (json_array_append_new(a, json_string(text)) != 0) {
+            json_decref(a);
+            return NULL;
+        }
     return a;
 }
 

@@ -50,99 +50,172 @@ static gm_status number(const char *key, const json_t *v, double *out, gm_error 
     return GM_OK;
 }
 
-gm_status api_params_from_json(const json_t *obj, gm_params *p, gm_error *err)
+/* The accepted names of params.outputs, for messages: every output bit's name
+ * (gm_output_name, so a new artifact is listed without an edit here), then the companion
+ * files gm_output_parse also takes. */
+static void output_names(char *buf, size_t cap)
 {
+    static const char *const companions[] = {"textured.mtl", "texture.png"};
+    size_t n = 0;
+    buf[0] = 0;
+    for (unsigned b = 1; b & GM_OUTPUT_ALL; b <<= 1) {
+        const char *name = gm_output_name(b);
+        if (name && n < cap)
+            n += (size_t)snprintf(buf + n, cap - n, "%s\"%s\"", n ? ", " : "", name);
+    }
+    for (size_t i = 0; i < sizeof companions / sizeof *companions; i++) {
+        unsigned bit;
+        if (!gm_output_parse(companions[i], &bit) && n < cap)
+            n += (size_t)snprintf(buf + n, cap - n, ", \"%s\"", companions[i]);
+    }
+}
+
+/* Apply one member. `i` gets the failing index of an array member (else -1). */
+static gm_status apply(const char *key, const json_t *v, gm_params *p, long *i, gm_error *err)
+{
+    *i = -1;
+    if (!strcmp(key, "smoothness") || !strcmp(key, "geodesics") || !strcmp(key, "uv_fill")) {
+        if (!json_is_string(v))
+            return fail(err, GM_E_PARSE, "params.%s: expected a string, got %s", key, type_name(v));
+        const char *s = json_string_value(v);
+        int bad;
+        if (!strcmp(key, "smoothness"))
+            bad = gm_smoothness_parse(s, &p->smoothness);
+        else if (!strcmp(key, "geodesics"))
+            bad = gm_geodesic_method_parse(s, &p->geodesics.method);
+        else
+            bad = gm_uv_fill_parse(s, &p->uv_fill);
+        if (bad)
+            return fail(err, GM_E_PARSE, "params.%s: unknown value \"%s\" (expected %s)", key, s,
+                        !strcmp(key, "smoothness")  ? "\"thin_plate\" or \"paper\""
+                        : !strcmp(key, "geodesics") ? "\"heat\" or \"fmm\""
+                                                    : "\"harmonic\" or \"none\"");
+        return GM_OK;
+    }
+    if (!strcmp(key, "omega"))
+        return number(key, v, &p->omega, err);
+    if (!strcmp(key, "sigma"))
+        return number(key, v, &p->sigma, err);
+    if (!strcmp(key, "threshold"))
+        return number(key, v, &p->threshold, err);
+    if (!strcmp(key, "heat_time"))
+        return number(key, v, &p->geodesics.heat_time, err);
+    if (!strcmp(key, "mismatch_ratio")) {
+        if (!json_is_array(v) || json_array_size(v) != 2 || !json_is_number(json_array_get(v, 0)) ||
+            !json_is_number(json_array_get(v, 1)))
+            return fail(err, GM_E_PARSE, "params.mismatch_ratio: expected an array of two numbers");
+        p->mismatch_ratio[0] = json_number_value(json_array_get(v, 0));
+        p->mismatch_ratio[1] = json_number_value(json_array_get(v, 1));
+        return GM_OK;
+    }
+    if (!strcmp(key, "folds") || !strcmp(key, "outliers")) {
+        const char *o = json_is_string(v) ? json_string_value(v) : "";
+        if (strcmp(o, "drop") && strcmp(o, "keep"))
+            return fail(err, GM_E_PARSE, "params.%s: expected \"drop\" or \"keep\"", key);
+        *(!strcmp(key, "folds") ? &p->keep_folds : &p->keep_outliers) = !strcmp(o, "keep");
+        return GM_OK;
+    }
+    if (!strcmp(key, "subpixel")) {
+        if (!json_is_boolean(v))
+            return fail(err, GM_E_PARSE, "params.subpixel: expected a boolean, got %s",
+                        type_name(v));
+        p->subpixel = json_is_true(v);
+        return GM_OK;
+    }
+    if (!strcmp(key, "outputs")) {
+        if (!json_is_array(v))
+            return fail(err, GM_E_PARSE, "params.outputs: expected an array of names");
+        unsigned mask = 0;
+        size_t k;
+        json_t *e;
+        json_array_foreach(v, k, e)
+        {
+            unsigned bit;
+            if (!json_is_string(e) || gm_output_parse(json_string_value(e), &bit)) {
+                char names[192];
+                output_names(names, sizeof names);
+                *i = (long)k;
+                return fail(err, GM_E_PARSE, "params.outputs[%zu]: expected one of %s", k, names);
+            }
+            mask |= bit;
+        }
+        p->outputs = mask | GM_OUTPUT_REPORT; /* the report is always written */
+        return GM_OK;
+    }
+    if (!strcmp(key, "image_step")) {
+        if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > 16)
+            return fail(err, GM_E_PARSE,
+                        "params.image_step: expected an integer 0 (automatic) .. 16");
+        p->image_step = (int)json_integer_value(v);
+        return GM_OK;
+    }
+    if (!strcmp(key, "threads")) {
+        if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > 256)
+            return fail(err, GM_E_PARSE, "params.threads: expected an integer 0..256");
+        p->threads = (int)json_integer_value(v);
+        return GM_OK;
+    }
+    return fail(err, GM_E_PARSE, "params.%s: unknown parameter", key);
+}
+
+/* "/<key>[/<index>]" as a JSON pointer (RFC 6901: '~' is "~0", '/' is "~1"). */
+static void pointer(char *where, size_t cap, const char *key, long index)
+{
+    size_t n = 0;
+    if (n + 1 < cap)
+        where[n++] = '/';
+    for (const char *c = key; *c && n + 2 < cap; c++) {
+        if (*c == '~' || *c == '/') {
+            where[n++] = '~';
+            where[n++] = *c == '~' ? '0' : '1';
+        } else {
+            where[n++] = *c;
+        }
+    }
+    where[n] = 0;
+    if (index >= 0 && n < cap)
+        snprintf(where + n, cap - n, "/%ld", index);
+}
+
+gm_status api_params_from_json(const json_t *obj, gm_params *p, char *where, size_t cap,
+                               gm_error *err)
+{
+    if (where && cap)
+        where[0] = 0;
     if (!obj)
         return GM_OK;
     if (!json_is_object(obj))
         return fail(err, GM_E_PARSE, "params: expected an object, got %s", type_name(obj));
+    const gm_params base = *p;
     const char *key;
     json_t *v;
-    gm_status st = GM_OK;
     json_object_foreach((json_t *)obj, key, v)
     {
-        if (!strcmp(key, "smoothness") || !strcmp(key, "geodesics") || !strcmp(key, "uv_fill")) {
-            if (!json_is_string(v))
-                return fail(err, GM_E_PARSE, "params.%s: expected a string, got %s", key,
-                            type_name(v));
-            const char *s = json_string_value(v);
-            int bad;
-            if (!strcmp(key, "smoothness"))
-                bad = gm_smoothness_parse(s, &p->smoothness);
-            else if (!strcmp(key, "geodesics"))
-                bad = gm_geodesic_method_parse(s, &p->geodesics.method);
-            else
-                bad = gm_uv_fill_parse(s, &p->uv_fill);
-            if (bad)
-                return fail(err, GM_E_PARSE, "params.%s: unknown value \"%s\" (expected %s)", key,
-                            s,
-                            !strcmp(key, "smoothness")  ? "\"thin_plate\" or \"paper\""
-                            : !strcmp(key, "geodesics") ? "\"heat\" or \"fmm\""
-                                                        : "\"harmonic\" or \"none\"");
-        } else if (!strcmp(key, "omega")) {
-            st = number(key, v, &p->omega, err);
-        } else if (!strcmp(key, "sigma")) {
-            st = number(key, v, &p->sigma, err);
-        } else if (!strcmp(key, "threshold")) {
-            st = number(key, v, &p->threshold, err);
-        } else if (!strcmp(key, "heat_time")) {
-            st = number(key, v, &p->geodesics.heat_time, err);
-        } else if (!strcmp(key, "mismatch_ratio")) {
-            if (!json_is_array(v) || json_array_size(v) != 2 ||
-                !json_is_number(json_array_get(v, 0)) || !json_is_number(json_array_get(v, 1)))
-                return fail(err, GM_E_PARSE,
-                            "params.mismatch_ratio: expected an array of two numbers");
-            p->mismatch_ratio[0] = json_number_value(json_array_get(v, 0));
-            p->mismatch_ratio[1] = json_number_value(json_array_get(v, 1));
-        } else if (!strcmp(key, "folds")) {
-            const char *o = json_is_string(v) ? json_string_value(v) : "";
-            if (strcmp(o, "drop") && strcmp(o, "keep"))
-                return fail(err, GM_E_PARSE, "params.folds: expected \"drop\" or \"keep\"");
-            p->keep_folds = !strcmp(o, "keep");
-        } else if (!strcmp(key, "outliers")) {
-            const char *o = json_is_string(v) ? json_string_value(v) : "";
-            if (strcmp(o, "drop") && strcmp(o, "keep"))
-                return fail(err, GM_E_PARSE, "params.outliers: expected \"drop\" or \"keep\"");
-            p->keep_outliers = !strcmp(o, "keep");
-        } else if (!strcmp(key, "subpixel")) {
-            if (!json_is_boolean(v))
-                return fail(err, GM_E_PARSE, "params.subpixel: expected a boolean, got %s",
-                            type_name(v));
-            p->subpixel = json_is_true(v);
-        } else if (!strcmp(key, "outputs")) {
-            if (!json_is_array(v))
-                return fail(err, GM_E_PARSE, "params.outputs: expected an array of names");
-            unsigned mask = 0;
-            size_t i;
-            json_t *e;
-            json_array_foreach(v, i, e)
-            {
-                unsigned bit;
-                if (!json_is_string(e) || gm_output_parse(json_string_value(e), &bit))
-                    return fail(err, GM_E_PARSE,
-                                "params.outputs[%zu]: expected one of \"surface.ply\", "
-                                "\"initial.ply\", \"textured.obj\", \"textured.ply\", "
-                                "\"report.json\"",
-                                i);
-                mask |= bit;
-            }
-            p->outputs = mask | GM_OUTPUT_REPORT; /* the report is always written */
-        } else if (!strcmp(key, "image_step")) {
-            if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > 16)
-                return fail(err, GM_E_PARSE,
-                            "params.image_step: expected an integer 0 (automatic) .. 16");
-            p->image_step = (int)json_integer_value(v);
-        } else if (!strcmp(key, "threads")) {
-            if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > 256)
-                return fail(err, GM_E_PARSE, "params.threads: expected an integer 0..256");
-            p->threads = (int)json_integer_value(v);
-        } else {
-            return fail(err, GM_E_PARSE, "params.%s: unknown parameter", key);
-        }
-        if (st != GM_OK)
+        long index;
+        gm_status st = apply(key, v, p, &index, err);
+        if (st != GM_OK) {
+            if (where && cap)
+                pointer(where, cap, key, index);
             return st;
+        }
     }
-    return gm_params_check(p, err);
+    gm_status st = gm_params_check(p, err);
+    if (st == GM_OK || !where || !cap)
+        return st;
+    /* gm_params_check names no member: the culprit is the member that fails on its own
+     * (none does when only a combination is out of range: then the pointer stays "") */
+    json_object_foreach((json_t *)obj, key, v)
+    {
+        gm_params one = base;
+        long index;
+        gm_error ignored;
+        if (apply(key, v, &one, &index, &ignored) == GM_OK &&
+            gm_params_check(&one, &ignored) != GM_OK) {
+            pointer(where, cap, key, -1);
+            break;
+        }
+    }
+    return st;
 }
 
 json_t *api_params_to_json(const gm_params *p)

@@ -4,10 +4,10 @@
  * bytes), one byte range per request is served as 206 (RFC 9110 section 14), several
  * ranges fall back to the whole file, which RFC 9110 allows.
  */
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <unistd.h>
 
 #include "routes_internal.h"
@@ -35,35 +35,51 @@ static int hexval(char c)
 
 typedef enum { RANGE_NONE, RANGE_OK, RANGE_BAD } range_kind;
 
-/* "bytes=a-b", "bytes=a-", "bytes=-n" against a file of `size` bytes. A syntactically
- * invalid or multi-range header is ignored (RANGE_NONE), as RFC 9110 permits. */
+/* 1*DIGIT at *p, saturating at UINT64_MAX (a first-pos too large for 64 bits is still past
+ * the end of any file, a last-pos or suffix-length still covers it all); 0 when no digit. */
+static int digits(const char **p, uint64_t *out)
+{
+    const char *s = *p;
+    uint64_t v = 0;
+    for (; *s >= '0' && *s <= '9'; s++) {
+        unsigned d = (unsigned)(*s - '0');
+        v = v > (UINT64_MAX - d) / 10 ? UINT64_MAX : v * 10 + d;
+    }
+    if (s == *p)
+        return 0;
+    *p = s;
+    *out = v;
+    return 1;
+}
+
+/*
+ * One byte-range-spec of RFC 9110 section 14.1.2 against a file of `size` bytes:
+ * "bytes=a-b", "bytes=a-", "bytes=-n" with DIGIT strings only (strtoull would take signs
+ * and blanks: "bytes=1--3" is no range). Invalid syntax, a last-pos below its first-pos
+ * and several ranges are RANGE_NONE: the header is ignored and the whole file sent, as
+ * RFC 9110 sections 14.2 and 14.1.2 allow. RANGE_BAD is "unsatisfiable" (416).
+ */
 static range_kind parse_range(const char *h, uint64_t size, uint64_t *lo, uint64_t *hi)
 {
-    if (!h || strncmp(h, "bytes=", 6) != 0 || strchr(h, ','))
+    if (!h || strncasecmp(h, "bytes=", 6) != 0 || strchr(h, ','))
         return RANGE_NONE;
     const char *p = h + 6;
-    char *end;
-    errno = 0;
+    uint64_t a, b;
     if (*p == '-') {
-        unsigned long long n = strtoull(p + 1, &end, 10);
-        if (errno || *end || end == p + 1)
+        p++;
+        if (!digits(&p, &b) || *p)
             return RANGE_NONE;
-        if (n == 0 || size == 0)
+        if (b == 0 || size == 0)
             return RANGE_BAD;
-        *lo = n >= size ? 0 : size - n;
+        *lo = b >= size ? 0 : size - b;
         *hi = size - 1;
         return RANGE_OK;
     }
-    unsigned long long a = strtoull(p, &end, 10);
-    if (errno || end == p || *end != '-')
+    if (!digits(&p, &a) || *p++ != '-')
         return RANGE_NONE;
-    const char *q = end + 1;
-    unsigned long long b = size ? size - 1 : 0;
-    if (*q) {
-        b = strtoull(q, &end, 10);
-        if (errno || *end || end == q || b < a)
-            return RANGE_NONE;
-    }
+    b = UINT64_MAX;
+    if (*p && (!digits(&p, &b) || *p || b < a))
+        return RANGE_NONE;
     if (a >= size)
         return RANGE_BAD;
     *lo = a;
@@ -116,7 +132,10 @@ void api_h_artifact_get(const api_service *s, const api_request *rq, const api_p
                             (unsigned long long)hi, (unsigned long long)size);
     api_response_header(rs, "ETag", "%s", etag);
     api_response_header(rs, "Accept-Ranges", "bytes");
-    api_response_header(rs, "Cache-Control", "public, max-age=31536000, immutable");
+    /* immutable (content-addressed) either way, but with keys an artifact is one key's: a
+     * shared cache must not hand it to requests without (or with another) token */
+    api_response_header(rs, "Cache-Control", "%s, max-age=31536000, immutable",
+                        s->cfg.n_keys ? "private" : "public");
     api_response_header(rs, "Content-Disposition", "inline; filename=\"%s\"", a.name);
     unsigned char d[32];
     int ok = strlen(a.sha256) == 64;

@@ -115,12 +115,17 @@ static int read_values(const api_service *s, submission *sub, api_response *rs)
         return -1;
     }
     gm_params_init(&sub->p);
-    st = api_params_from_json(sub->params, &sub->p, &e);
+    char where[96], ptr[112];
+    st = api_params_from_json(sub->params, &sub->p, where, sizeof where, &e);
     if (st != GM_OK) {
-        api_problem_at(rs, API_P_VALIDATION, "/params", 0, "%s", e.msg);
+        snprintf(ptr, sizeof ptr, "/params%s", where);
+        api_problem_at(rs, API_P_VALIDATION, ptr, 0, "%s", e.msg);
         return -1;
     }
-    (void)s;
+    /* the daemon shares the cores among its workers (engine_threads): the job shows, and is
+     * stored with, the value it runs with rather than the one asked for */
+    if (s->cfg.engine_threads > 0)
+        sub->p.threads = s->cfg.engine_threads;
     return 0;
 }
 
@@ -280,11 +285,16 @@ void api_h_job_get(const api_service *s, const api_request *rq, const api_plan *
 {
     int64_t wait = 0;
     const char *w = api_request_query(rq, "wait");
-    if (w && parse_i64(w, 0, s->cfg.max_wait, &wait)) {
-        api_problem_at(rs, API_P_VALIDATION, "?wait", 0, "wait: expected seconds 0..%d",
+    if (w && parse_i64(w, 0, INT64_MAX, &wait)) {
+        api_problem_at(rs, API_P_VALIDATION, "?wait", 0,
+                       "wait: expected a number of seconds >= 0 (held at most %d)",
                        s->cfg.max_wait);
         return;
     }
+    /* "at most max_wait seconds" (SERVICE.md, openapi): a longer wish is granted in part,
+     * not refused, so a client need not know the server's cap */
+    if (wait > s->cfg.max_wait)
+        wait = s->cfg.max_wait;
     api_job_row row;
     gm_error e;
     gm_error_clear(&e);

@@ -39,33 +39,6 @@ static void answer_upload(api_response *rs, const char *kind, const api_upload *
     api_response_header(rs, "ETag", "\"sha256:%s\"", u->id);
 }
 
-/* SPEC section 1 "reported, not errors", added when the summary does not carry them. */
-static json_t *mesh_warnings(const gm_mesh_summary *m)
-{
-    json_t *w = json_array();
-    char buf[160];
-    if (m->unreferenced_vertices) {
-        snprintf(buf, sizeof buf, "%lld unreferenced vertices",
-                 (long long)m->unreferenced_vertices);
-        json_array_append_new(w, json_string(buf));
-    }
-    if (m->degenerate_faces) {
-        snprintf(buf, sizeof buf, "%lld degenerate (zero-area) faces",
-                 (long long)m->degenerate_faces);
-        json_array_append_new(w, json_string(buf));
-    }
-    if (m->non_manifold_edges || m->non_manifold_vertices) {
-        snprintf(buf, sizeof buf, "non-manifold: %lld edges, %lld vertices",
-                 (long long)m->non_manifold_edges, (long long)m->non_manifold_vertices);
-        json_array_append_new(w, json_string(buf));
-    }
-    if (m->components > 1) {
-        snprintf(buf, sizeof buf, "%lld connected components", (long long)m->components);
-        json_array_append_new(w, json_string(buf));
-    }
-    return w;
-}
-
 static char *upload_doc(json_t *doc, const char *hex, size_t size)
 {
     if (!doc)
@@ -141,8 +114,6 @@ void api_h_mesh_post(const api_service *s, const api_request *rq, const api_plan
         return;
     }
     json_t *doc = api_mesh_summary_json(mesh, &sum);
-    if (doc && !json_object_get(doc, "warnings"))
-        json_object_set_new(doc, "warnings", mesh_warnings(&sum));
     api_upload meta;
     memset(&meta, 0, sizeof meta);
     snprintf(meta.id, sizeof meta.id, "%s", hex);

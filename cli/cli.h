@@ -43,9 +43,17 @@ int cli_write_file(const char *path, const void *data, size_t size);
 /* Create a directory (and parents) if missing. Returns 0 or prints and returns -1. */
 int cli_mkdirs(const char *path);
 
-/* Parse a double / a non-negative int option value; print usage error and return -1 on junk. */
-int cli_parse_double(const char *opt, const char *s, double *out);
-int cli_parse_int(const char *opt, const char *s, long *out);
+/* Parse an option's number: a finite double >= min (> min when min_excluded), an integer in
+ * lo..hi (`note`, e.g. "(0 = automatic)", may be NULL). On junk or out of range print a usage
+ * error naming the option and the value as typed, and return -1. */
+int cli_parse_real(const char *opt, const char *s, double min, int min_excluded, double *out);
+int cli_parse_long(const char *opt, const char *s, long lo, long hi, const char *note, long *out);
+
+/* Check, before any work, that the file option `opt` can be written to `path`: its directory
+ * exists and is writable and `path` is not a directory. Returns 0, or prints the error naming
+ * `opt` and `path` and returns the exit code (usage for a path that names no file, failed
+ * otherwise, as for a directory that cannot be created). */
+int cli_check_output_file(const char *opt, const char *path);
 
 /* A progress bar on stderr when it is a terminal (nothing otherwise). */
 typedef struct cli_progress {

@@ -6,10 +6,12 @@
 
 static const char usage[] =
     "usage: geomask deform --mesh M --image I --constraints C.json --out DIR\n"
-    "                      [--smoothness thin_plate|paper] [--threads N] [--quiet]\n"
+    "                      [--smoothness thin_plate|paper] [--threads N]\n"
+    "                      [--outputs initial.ply,report.json] [--quiet]\n"
     "\n"
     "Solves the initial deformation of the image plane onto the constraints and writes\n"
-    "DIR/initial.ply and DIR/report.json (stage timings, solver residual).\n"
+    "DIR/initial.ply and DIR/report.json (stage timings, solver residual);\n"
+    "--outputs report.json leaves initial.ply out (report.json is always written).\n"
     "\n"
     "exit codes: 0 ok, 1 processing failed, 2 usage, 3 invalid input, 4 over a limit,\n"
     "5 canceled\n";

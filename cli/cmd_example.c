@@ -116,42 +116,132 @@ static gm_image *draw(int size)
 
 /* ---- the relief: quads of a regular grid inside the ellipse ---- */
 
-static int write_mesh(FILE *f, int n, double landmark_vertex[][3], long *landmark_index)
+/* A grid cell is a face when its corners lie near the ellipse and its centre inside it. */
+static int cell_in_face(int n, int i, int j)
+{
+    double step = 2.0 / n, margin = 1.0 + 2 * step;
+    for (int c = 0; c < 4; c++) {
+        double x = -1 + (i + (c & 1)) * step, y = -1 + (j + (c >> 1)) * step;
+        if ((x / RX) * (x / RX) + (y / RY) * (y / RY) > margin)
+            return 0;
+    }
+    double cx = -1 + (i + 0.5) * step, cy = -1 + (j + 0.5) * step;
+    return (cx / RX) * (cx / RX) + (cy / RY) * (cy / RY) <= 1;
+}
+
+/*
+ * Each landmark takes the nearest grid vertex that no other landmark has, the pairs being
+ * taken in order of distance, so a landmark gives way only to a closer one: on a coarse
+ * grid two landmarks can share a nearest vertex, and a vertex constrained twice is refused
+ * by `geomask run`. A vertex further than REACH cells is no longer that feature.
+ */
+#define REACH 3
+
+static int assign_landmarks(int n, const long *id, long *vertex, double xy[][2])
 {
     double step = 2.0 / n;
-    long *id = malloc(sizeof(long) * (size_t)(n + 1) * (size_t)(n + 1));
+    int done[N_LANDMARKS] = {0};
+    for (size_t round = 0; round < N_LANDMARKS; round++) {
+        double best = INFINITY;
+        long best_id = -1;
+        size_t best_l = 0;
+        double bx = 0, by = 0;
+        for (size_t l = 0; l < N_LANDMARKS; l++) {
+            if (done[l])
+                continue;
+            int ci = (int)lround((landmarks[l][0] + 1) / step);
+            int cj = (int)lround((landmarks[l][1] + 1) / step);
+            for (int j = cj - REACH; j <= cj + REACH; j++)
+                for (int i = ci - REACH; i <= ci + REACH; i++) {
+                    if (i < 0 || j < 0 || i > n || j > n || id[j * (n + 1) + i] < 0)
+                        continue;
+                    long v = id[j * (n + 1) + i];
+                    int taken = 0;
+                    for (size_t m = 0; m < N_LANDMARKS; m++)
+                        taken |= done[m] && vertex[m] == v;
+                    double x = -1 + i * step, y = -1 + j * step;
+                    double d = hypot(x - landmarks[l][0], y - landmarks[l][1]);
+                    if (!taken && d < best)
+                        best = d, best_id = v, best_l = l, bx = x, by = y;
+                }
+        }
+        if (best_id < 0)
+            return -1;
+        done[best_l] = 1;
+        vertex[best_l] = best_id;
+        xy[best_l][0] = bx, xy[best_l][1] = by;
+    }
+    return 0;
+}
+
+/* The faces, and only the vertices they use (an unreferenced vertex is a warning in every
+ * report, and a constraint on one is refused). */
+static int write_mesh(FILE *f, int n, long *landmark_vertex, double landmark_xy[][2])
+{
+    size_t nodes = (size_t)(n + 1) * (size_t)(n + 1);
+    long *id = malloc(sizeof(long) * nodes);
     if (!id)
         return -1;
+    for (size_t v = 0; v < nodes; v++)
+        id[v] = -1;
+    for (int j = 0; j < n; j++)
+        for (int i = 0; i < n; i++)
+            if (cell_in_face(n, i, j))
+                id[j * (n + 1) + i] = id[j * (n + 1) + i + 1] = id[(j + 1) * (n + 1) + i] =
+                    id[(j + 1) * (n + 1) + i + 1] = 0;
     fprintf(f, "# geomask example: a face relief, %d x %d grid cells, quads\n", n, n);
+    double step = 2.0 / n;
     long nv = 0;
     for (int j = 0; j <= n; j++)
         for (int i = 0; i <= n; i++) {
-            double x = -1 + i * step, y = -1 + j * step;
-            id[j * (n + 1) + i] = -1;
-            if ((x / RX) * (x / RX) + (y / RY) * (y / RY) > 1.0 + 2 * step)
+            if (id[j * (n + 1) + i] < 0)
                 continue;
+            double x = -1 + i * step, y = -1 + j * step;
             id[j * (n + 1) + i] = nv++;
             fprintf(f, "v %.6f %.6f %.6f\n", x, y, height(x, y));
-            for (size_t l = 0; l < N_LANDMARKS; l++) {
-                double d = hypot(x - landmarks[l][0], y - landmarks[l][1]);
-                if (landmark_index[l] < 0 || d < hypot(landmark_vertex[l][0] - landmarks[l][0],
-                                                       landmark_vertex[l][1] - landmarks[l][1])) {
-                    landmark_index[l] = nv - 1;
-                    landmark_vertex[l][0] = x, landmark_vertex[l][1] = y;
-                }
-            }
         }
     for (int j = 0; j < n; j++)
         for (int i = 0; i < n; i++) {
+            if (!cell_in_face(n, i, j))
+                continue;
             long a = id[j * (n + 1) + i], b = id[j * (n + 1) + i + 1];
             long c = id[(j + 1) * (n + 1) + i + 1], d = id[(j + 1) * (n + 1) + i];
-            double cx = -1 + (i + 0.5) * step, cy = -1 + (j + 0.5) * step;
-            if (a < 0 || b < 0 || c < 0 || d < 0 ||
-                (cx / RX) * (cx / RX) + (cy / RY) * (cy / RY) > 1)
-                continue;
             fprintf(f, "f %ld %ld %ld %ld\n", a + 1, b + 1, c + 1, d + 1); /* CCW seen from +z */
         }
+    int rc = assign_landmarks(n, id, landmark_vertex, landmark_xy);
     free(id);
+    return rc == 0 ? 0 : 1;
+}
+
+static const char usage[] =
+    "usage: geomask example --out DIR [--size PIXELS] [--cells N]\n"
+    "\n"
+    "Writes DIR/face.obj (a face relief, all quads, N x N grid cells over the face's box,\n"
+    "8..2000, default 96), DIR/face.png (a drawn face, PIXELS square, 16..8192, default 512)\n"
+    "and DIR/face.json (12 landmark constraints on distinct vertices).\n";
+
+/* 0 to go on, an exit code, or -1 after --help. */
+static int parse_options(int argc, char **argv, const char **out, long *size, long *cells)
+{
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            fputs(usage, stdout);
+            return -1;
+        }
+        if (strcmp(a, "--out") && strcmp(a, "--size") && strcmp(a, "--cells"))
+            return cli_usage_error("example: unknown option '%s' (see --help)", a);
+        if (i + 1 >= argc)
+            return cli_usage_error("example: %s needs a value (see --help)", a);
+        const char *v = argv[++i];
+        if (!strcmp(a, "--out"))
+            *out = v;
+        else if (!strcmp(a, "--size") ? cli_parse_long(a, v, 16, 8192, NULL, size)
+                                      : cli_parse_long(a, v, 8, 2000, NULL, cells))
+            return CLI_EXIT_USAGE;
+    }
+    if (!*out)
+        return cli_usage_error("example: --out DIR is required");
     return 0;
 }
 
@@ -159,37 +249,27 @@ int cmd_example(int argc, char **argv)
 {
     const char *out = NULL;
     long size = 512, cells = 96;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--out") && i + 1 < argc)
-            out = argv[++i];
-        else if (!strcmp(argv[i], "--size") && i + 1 < argc) {
-            if (cli_parse_int("--size", argv[++i], &size) || size < 16 || size > 8192)
-                return cli_usage_error("--size: expected 16..8192");
-        } else if (!strcmp(argv[i], "--cells") && i + 1 < argc) {
-            if (cli_parse_int("--cells", argv[++i], &cells) || cells < 8 || cells > 2000)
-                return cli_usage_error("--cells: expected 8..2000");
-        } else if (!strcmp(argv[i], "--help")) {
-            printf("usage: geomask example --out DIR [--size PIXELS] [--cells N]\n\n"
-                   "Writes DIR/face.obj (a face relief, all quads), DIR/face.png (a drawn face,\n"
-                   "PIXELS square, default 512) and DIR/face.json (12 landmark constraints).\n");
-            return CLI_EXIT_OK;
-        } else
-            return cli_usage_error("example: unknown option '%s' (see --help)", argv[i]);
-    }
-    if (!out)
-        return cli_usage_error("example: --out DIR is required");
+    int rc = parse_options(argc, argv, &out, &size, &cells);
+    if (rc)
+        return rc < 0 ? CLI_EXIT_OK : rc;
     if (cli_mkdirs(out))
         return CLI_EXIT_FAILED;
     char path[4096];
-    double lv[N_LANDMARKS][3];
+    double lv[N_LANDMARKS][2];
     long li[N_LANDMARKS];
-    for (size_t l = 0; l < N_LANDMARKS; l++)
-        li[l] = -1;
     snprintf(path, sizeof path, "%s/face.obj", out);
     FILE *f = fopen(path, "w");
-    if (!f || write_mesh(f, (int)cells, lv, li) || fclose(f)) {
+    rc = f ? write_mesh(f, (int)cells, li, lv) : -1;
+    if (!f || fclose(f) || rc < 0) {
         fprintf(stderr, "geomask: cannot write %s\n", path);
         return CLI_EXIT_FAILED;
+    }
+    if (rc) {
+        fprintf(stderr,
+                "geomask: example: --cells %ld is too coarse for %zu landmarks on distinct "
+                "vertices; use more --cells\n",
+                cells, N_LANDMARKS);
+        return CLI_EXIT_USAGE;
     }
     gm_image *img = draw((int)size);
     gm_membuf png = {0};

@@ -22,8 +22,9 @@ static const char usage[] =
     "then one column per source. Unreachable vertices are +inf. Prints the timings\n"
     "(prepare, per source, total) on stdout.\n"
     "  --method     fmm (fast marching) or heat (the heat method) [fmm]\n"
-    "  --heat-time  heat method time step in units of h², h the mean edge length [1]\n"
-    "  --threads    worker threads, 0 = every core [0]\n"
+    "  --heat-time  heat method time step t = F h², h the mean edge length [0]\n"
+    "               (0 = automatic: F = 1 on meshes, the paper's t)\n"
+    "  --threads    worker threads, 0 = every core; at most 256 [0]\n"
     "\n"
     "exit codes: 0 ok, 1 processing failed, 2 usage, 3 invalid input, 4 over a limit,\n"
     "5 canceled\n";
@@ -111,14 +112,26 @@ typedef struct opts {
     int quiet;
 } opts;
 
+/* The options that take a value: one missing is "needs a value", anything else unknown. */
+static int takes_value(const char *a)
+{
+    static const char *const names[] = {"--mesh",   "--sources",   "--out",    "--format",
+                                        "--method", "--heat-time", "--threads"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
+        if (!strcmp(a, names[i]))
+            return 1;
+    return 0;
+}
+
 /* 0 to go on, a positive exit code, or -1 after --help. */
 static int parse_options(int argc, char **argv, opts *o)
 {
     memset(o, 0, sizeof *o);
     o->format = "f32";
     o->params.method = GM_GEODESICS_FMM; /* the measured default, see geodesics.h */
+    o->params.heat_time = 0.0;           /* the engine's default for the surface kind */
     for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
+        const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             fputs(usage, stdout);
             return -1;
@@ -127,9 +140,11 @@ static int parse_options(int argc, char **argv, opts *o)
             o->quiet = 1;
             continue;
         }
-        if (!val)
+        if (!takes_value(a))
+            return cli_usage_error("geodesics: unknown option '%s' (see --help)", a);
+        if (i + 1 >= argc)
             return cli_usage_error("geodesics: %s needs a value (see --help)", a);
-        i++;
+        const char *val = argv[++i];
         if (!strcmp(a, "--mesh")) {
             o->mesh = val;
         } else if (!strcmp(a, "--sources")) {
@@ -144,15 +159,14 @@ static int parse_options(int argc, char **argv, opts *o)
             if (gm_geodesic_method_parse(val, &o->params.method) != 0)
                 return cli_usage_error("--method: '%s' is not fmm or heat", val);
         } else if (!strcmp(a, "--heat-time")) {
-            if (cli_parse_double(a, val, &o->params.heat_time) != 0)
+            if (cli_parse_real(a, val, 0.0, 0, &o->params.heat_time) != 0)
                 return CLI_EXIT_USAGE;
-        } else if (!strcmp(a, "--threads")) {
+        } else {
             long t;
-            if (cli_parse_int(a, val, &t) != 0)
+            /* the bound of `geomask run` and the daemon (gm_params_check) */
+            if (cli_parse_long(a, val, 0, 256, "(0 = every core)", &t) != 0)
                 return CLI_EXIT_USAGE;
             o->params.threads = (int)t;
-        } else {
-            return cli_usage_error("geodesics: unknown option '%s' (see --help)", a);
         }
     }
     if (!o->mesh || !o->sources || !o->out)
@@ -170,6 +184,11 @@ int cmd_geodesics(int argc, char **argv)
     long k = parse_sources(o.sources, &src_v);
     if (k < 0)
         return CLI_EXIT_USAGE;
+    /* before any work: a bad --out should not cost the computation */
+    if ((rc = cli_check_output_file("--out", o.out))) {
+        free(src_v);
+        return rc;
+    }
     size_t size;
     unsigned char *data = cli_read_file(o.mesh, &size);
     if (!data) {
@@ -189,14 +208,14 @@ int cmd_geodesics(int argc, char **argv)
     gm_geosource *src = calloc((size_t)k, sizeof *src);
     double t0 = now(), t1 = t0, t2 = t0, t3 = t0;
     gm_status st = src ? GM_OK : GM_E_NOMEM;
-    const char *what = "memory";
+    char what[1100] = "memory";
     if (st == GM_OK) {
-        what = "mesh";
+        snprintf(what, sizeof what, "mesh %s", o.mesh); /* as `run` names it */
         st = gm_mesh_parse(data, size, NULL, &mesh, &err);
     }
     free(data);
     if (st == GM_OK) {
-        what = "geodesics";
+        snprintf(what, sizeof what, "geodesics");
         for (long i = 0; i < k; i++)
             src[i].vertex = src_v[i];
         t1 = now();

@@ -2,6 +2,7 @@
 #include "job.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -29,14 +30,111 @@ static const char *need(int *i, int argc, char **argv)
     return argv[++*i];
 }
 
+/*
+ * --outputs NAMES: the artifact names of SPEC section 4, as in the JSON "outputs" (so
+ * gm_output_parse, which also takes textured.mtl and texture.png for their owner);
+ * report.json is always written, as by the daemon. deform writes initial.ply at most.
+ */
+static int parse_outputs(const char *v, int full, unsigned *mask)
+{
+    unsigned allowed = full ? (unsigned)GM_OUTPUT_ALL : GM_OUTPUT_INITIAL | GM_OUTPUT_REPORT;
+    *mask = GM_OUTPUT_REPORT;
+    for (const char *p = v;;) {
+        size_t len = strcspn(p, ",");
+        char name[64];
+        unsigned bit = 0;
+        snprintf(name, sizeof name, "%.*s", (int)(len < 63 ? len : 63), p);
+        if (len >= sizeof name || gm_output_parse(name, &bit) || !(bit & allowed)) {
+            char valid[160] = "";
+            for (unsigned b = 1; b & GM_OUTPUT_ALL; b <<= 1)
+                if (b & allowed)
+                    snprintf(valid + strlen(valid), sizeof valid - strlen(valid), "%s%s",
+                             valid[0] ? ", " : "", gm_output_name(b));
+            return cli_usage_error("--outputs: '%.*s' is not one of %s (comma-separated)", (int)len,
+                                   p, valid);
+        }
+        *mask |= bit;
+        if (!p[len])
+            return 0;
+        p += len + 1;
+    }
+}
+
+/* "LO,HI" with 0 < LO <= HI, both finite. */
+static int parse_ratio(const char *v, double ratio[2])
+{
+    char *end;
+    errno = 0;
+    ratio[0] = strtod(v, &end);
+    if (end != v && *end == ',') {
+        const char *hi = end + 1;
+        ratio[1] = strtod(hi, &end);
+        if (end != hi && !*end && !errno && ratio[0] > 0 && ratio[0] <= ratio[1] &&
+            isfinite(ratio[1]))
+            return 0;
+    }
+    return cli_usage_error("--mismatch-ratio: expected LO,HI with 0 < LO <= HI, got '%s'", v);
+}
+
+/* The options of `run` only (SPEC section 1 matching parameters, the preview): 1 when `a` is
+ * not one of them, else 0 or an exit code. Ranges are checked here, with the option's name
+ * and the value as typed; gm_params_check would name the JSON parameter. */
+static int matching_option(cli_job *j, const char *a, int *i, int argc, char **argv)
+{
+    gm_params *p = &j->params;
+    const char *v;
+    long n;
+    if (!strcmp(a, "--keep-folds")) {
+        p->keep_folds = 1;
+        return 0;
+    } else if (!strcmp(a, "--keep-outliers")) {
+        p->keep_outliers = 1;
+        return 0;
+    } else if (!strcmp(a, "--no-subpixel")) {
+        p->subpixel = 0;
+        return 0;
+    } else if (strcmp(a, "--omega") && strcmp(a, "--sigma") && strcmp(a, "--threshold") &&
+               strcmp(a, "--heat-time") && strcmp(a, "--mismatch-ratio") &&
+               strcmp(a, "--geodesics") && strcmp(a, "--preview") && strcmp(a, "--image-step") &&
+               strcmp(a, "--uv-fill")) {
+        return 1;
+    }
+    if (!(v = need(i, argc, argv)))
+        return CLI_EXIT_USAGE;
+    if (!strcmp(a, "--omega"))
+        return cli_parse_real(a, v, 0.0, 1, &p->omega) ? CLI_EXIT_USAGE : 0;
+    if (!strcmp(a, "--sigma"))
+        return cli_parse_real(a, v, 0.0, 0, &p->sigma) ? CLI_EXIT_USAGE : 0;
+    if (!strcmp(a, "--threshold"))
+        return cli_parse_real(a, v, 0.0, 1, &p->threshold) ? CLI_EXIT_USAGE : 0;
+    if (!strcmp(a, "--heat-time"))
+        return cli_parse_real(a, v, 0.0, 0, &p->geodesics.heat_time) ? CLI_EXIT_USAGE : 0;
+    if (!strcmp(a, "--mismatch-ratio"))
+        return parse_ratio(v, p->mismatch_ratio);
+    if (!strcmp(a, "--geodesics")) {
+        if (gm_geodesic_method_parse(v, &p->geodesics.method))
+            return cli_usage_error("--geodesics: expected fmm or heat, got '%s'", v);
+    } else if (!strcmp(a, "--preview")) {
+        j->preview_path = v;
+    } else if (!strcmp(a, "--image-step")) {
+        /* 16 is gm_params_check's bound */
+        if (cli_parse_long(a, v, 0, 16, "(0 = automatic)", &n))
+            return CLI_EXIT_USAGE;
+        p->image_step = (int)n;
+    } else if (gm_uv_fill_parse(v, &p->uv_fill)) {
+        return cli_usage_error("--uv-fill: expected harmonic or none, got '%s'", v);
+    }
+    return 0;
+}
+
 int cli_job_options(cli_job *j, int argc, char **argv, int full, const char *usage)
 {
     memset(j, 0, sizeof *j);
     gm_params_init(&j->params);
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v;
-        double d;
         long n;
+        int rc = 0;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             fputs(usage, stdout);
             return -1;
@@ -59,56 +157,18 @@ int cli_job_options(cli_job *j, int argc, char **argv, int full, const char *usa
                 return CLI_EXIT_USAGE;
             if (gm_smoothness_parse(v, &j->params.smoothness))
                 return cli_usage_error("--smoothness: expected thin_plate or paper, got '%s'", v);
+        } else if (!strcmp(a, "--outputs")) {
+            if (!(v = need(&i, argc, argv)) || parse_outputs(v, full, &j->params.outputs))
+                return CLI_EXIT_USAGE;
         } else if (!strcmp(a, "--threads")) {
-            if (!(v = need(&i, argc, argv)) || cli_parse_int(a, v, &n))
+            /* 256 is gm_params_check's bound (and the daemon's, which answers 422) */
+            if (!(v = need(&i, argc, argv)) || cli_parse_long(a, v, 0, 256, "(0 = all cores)", &n))
                 return CLI_EXIT_USAGE;
-            j->params.threads = (int)(n > 256 ? 256 : n);
-        } else if (!full) {
+            j->params.threads = (int)n;
+        } else if (!full || (rc = matching_option(j, a, &i, argc, argv)) == 1) {
             return cli_usage_error("unknown option '%s' (see --help)", a);
-        } else if (!strcmp(a, "--omega") || !strcmp(a, "--sigma") || !strcmp(a, "--threshold") ||
-                   !strcmp(a, "--heat-time")) {
-            if (!(v = need(&i, argc, argv)) || cli_parse_double(a, v, &d))
-                return CLI_EXIT_USAGE;
-            if (!strcmp(a, "--omega"))
-                j->params.omega = d;
-            else if (!strcmp(a, "--sigma"))
-                j->params.sigma = d;
-            else if (!strcmp(a, "--threshold"))
-                j->params.threshold = d;
-            else
-                j->params.geodesics.heat_time = d;
-        } else if (!strcmp(a, "--mismatch-ratio")) {
-            if (!(v = need(&i, argc, argv)))
-                return CLI_EXIT_USAGE;
-            char *end;
-            j->params.mismatch_ratio[0] = strtod(v, &end);
-            if (*end != ',' || (j->params.mismatch_ratio[1] = strtod(end + 1, &end), *end))
-                return cli_usage_error("--mismatch-ratio: expected LO,HI, got '%s'", v);
-        } else if (!strcmp(a, "--geodesics")) {
-            if (!(v = need(&i, argc, argv)))
-                return CLI_EXIT_USAGE;
-            if (gm_geodesic_method_parse(v, &j->params.geodesics.method))
-                return cli_usage_error("--geodesics: expected heat or fmm, got '%s'", v);
-        } else if (!strcmp(a, "--preview")) {
-            if (!(j->preview_path = need(&i, argc, argv)))
-                return CLI_EXIT_USAGE;
-        } else if (!strcmp(a, "--image-step")) {
-            if (!(v = need(&i, argc, argv)) || cli_parse_int(a, v, &n))
-                return CLI_EXIT_USAGE;
-            j->params.image_step = (int)(n > 1000 ? 1000 : n);
-        } else if (!strcmp(a, "--keep-folds")) {
-            j->params.keep_folds = 1;
-        } else if (!strcmp(a, "--keep-outliers")) {
-            j->params.keep_outliers = 1;
-        } else if (!strcmp(a, "--no-subpixel")) {
-            j->params.subpixel = 0;
-        } else if (!strcmp(a, "--uv-fill")) {
-            if (!(v = need(&i, argc, argv)))
-                return CLI_EXIT_USAGE;
-            if (gm_uv_fill_parse(v, &j->params.uv_fill))
-                return cli_usage_error("--uv-fill: expected harmonic or none, got '%s'", v);
-        } else {
-            return cli_usage_error("unknown option '%s' (see --help)", a);
+        } else if (rc) {
+            return rc;
         }
     }
     if (!j->mesh_path || !j->image_path || !j->constraints_path || !j->out_dir)
@@ -117,7 +177,7 @@ int cli_job_options(cli_job *j, int argc, char **argv, int full, const char *usa
     gm_error e;
     gm_error_clear(&e);
     gm_status st = gm_params_check(&j->params, &e);
-    if (st != GM_OK)
+    if (st != GM_OK) /* the options were checked above: this is a safety net */
         return cli_usage_error("%s", e.msg);
     return 0;
 }
@@ -184,7 +244,7 @@ static gm_status dw_open(void *user, const char *name, gm_sink *sink, gm_error *
     snprintf(w->tmp, sizeof w->tmp, "%s/.%s.tmp%ld", w->dir, name, (long)getpid());
     w->f = fopen(w->tmp, "wb");
     if (!w->f) {
-        snprintf(err->msg, sizeof err->msg, "cannot create %.200s: %s", w->tmp, strerror(errno));
+        snprintf(err->msg, sizeof err->msg, "cannot create %.200s: %s", w->path, strerror(errno));
         return GM_E_CALLBACK;
     }
     *sink = (gm_sink){file_write, w};
@@ -228,12 +288,18 @@ static void summary(const cli_job *j, const gm_result_info *in, int initial_only
 
 int cli_job_run(cli_job *j, int initial_only)
 {
+    /* Where the results go is settled before the run: a path that cannot be written should
+     * not cost one. After loading, so that wrong inputs leave no empty --out behind; --out
+     * before --preview, which may lie inside it. */
+    int rc = 0;
     double load = 0;
-    int rc = cli_job_load(j, &load);
-    if (rc)
+    if ((rc = cli_job_load(j, &load)))
         return rc;
     if (cli_mkdirs(j->out_dir))
         return CLI_EXIT_FAILED;
+    if (j->preview_path && !initial_only &&
+        (rc = cli_check_output_file("--preview", j->preview_path)))
+        return rc;
     cli_progress bar;
     cli_progress_init(&bar);
     gm_progress pr = cli_progress_engine(&bar);

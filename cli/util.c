@@ -1,5 +1,6 @@
 /* Exit codes, file helpers, option parsing and the terminal progress bar of `geomask`. */
 #include <errno.h>
+#include <math.h>
 #include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -31,7 +32,10 @@ int cli_exit_for(gm_status st)
 
 int cli_fail(const char *what, gm_status st, const gm_error *err)
 {
-    fprintf(stderr, "geomask: %s: %s", what, gm_status_str(st));
+    /* what reaches the user as GM_E_INVALID_ARG came from their files or options (the
+     * engine's wording, "invalid argument", reads like a programming error) */
+    fprintf(stderr, "geomask: %s: %s", what,
+            st == GM_E_INVALID_ARG ? "invalid input" : gm_status_str(st));
     if (err && err->msg[0])
         fprintf(stderr, ": %s", err->msg);
     if (err && err->line > 0 && strncmp(err->msg, "line ", 5) != 0)
@@ -97,7 +101,8 @@ int cli_write_file(const char *path, const void *data, size_t size)
     snprintf(tmp, len + 16, "%s.tmp%ld", path, (long)getpid());
     FILE *f = fopen(tmp, "wb");
     if (!f) {
-        fprintf(stderr, "geomask: cannot create %s: %s\n", tmp, strerror(errno));
+        /* the user's path, not the temporary one: that is the name they can act on */
+        fprintf(stderr, "geomask: cannot create %s: %s\n", path, strerror(errno));
         free(tmp);
         return -1;
     }
@@ -143,30 +148,69 @@ int cli_mkdirs(const char *path)
     return 0;
 }
 
-int cli_parse_double(const char *opt, const char *s, double *out)
+int cli_parse_real(const char *opt, const char *s, double min, int min_excluded, double *out)
 {
     char *end;
     errno = 0;
     double v = strtod(s, &end);
-    if (!*s || *end || errno || v != v) {
-        cli_usage_error("%s: '%s' is not a number", opt, s);
+    /* inf passes strtod; no parameter means anything by it, so it is out of range */
+    if (!*s || *end || errno || !isfinite(v) || v < min || (min_excluded && v == min)) {
+        cli_usage_error("%s: expected a number %s %g, got '%s'", opt,
+                        min_excluded ? ">" : ">=", min, s);
         return -1;
     }
     *out = v;
     return 0;
 }
 
-int cli_parse_int(const char *opt, const char *s, long *out)
+int cli_parse_long(const char *opt, const char *s, long lo, long hi, const char *note, long *out)
 {
     char *end;
     errno = 0;
     long v = strtol(s, &end, 10);
-    if (!*s || *end || errno || v < 0) {
-        cli_usage_error("%s: '%s' is not a non-negative integer", opt, s);
+    /* out of range is refused, never clamped: the run must be the one the user asked for */
+    if (!*s || *end || errno || v < lo || v > hi) {
+        cli_usage_error("%s: expected an integer %ld..%ld%s%s, got '%s'", opt, lo, hi,
+                        note ? " " : "", note ? note : "", s);
         return -1;
     }
     *out = v;
     return 0;
+}
+
+int cli_check_output_file(const char *opt, const char *path)
+{
+    char dir[4096];
+    const char *slash = strrchr(path, '/');
+    if (!*path || (slash && !slash[1]))
+        return cli_usage_error("%s: '%s' is not a file name", opt, path);
+    if (!slash)
+        snprintf(dir, sizeof dir, ".");
+    else if (slash == path)
+        snprintf(dir, sizeof dir, "/");
+    else if ((size_t)(slash - path) < sizeof dir)
+        snprintf(dir, sizeof dir, "%.*s", (int)(slash - path), path);
+    else
+        return cli_usage_error("%s: path too long: %s", opt, path);
+    struct stat st;
+    if (stat(dir, &st) != 0) {
+        fprintf(stderr, "geomask: %s %s: directory %s: %s\n", opt, path, dir, strerror(errno));
+        return CLI_EXIT_FAILED;
+    }
+    if (!S_ISDIR(st.st_mode)) {
+        fprintf(stderr, "geomask: %s %s: %s is not a directory\n", opt, path, dir);
+        return CLI_EXIT_FAILED;
+    }
+    if (access(dir, W_OK) != 0) {
+        fprintf(stderr, "geomask: %s %s: cannot write into %s: %s\n", opt, path, dir,
+                strerror(errno));
+        return CLI_EXIT_FAILED;
+    }
+    if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
+        fprintf(stderr, "geomask: %s %s: is a directory\n", opt, path);
+        return CLI_EXIT_FAILED;
+    }
+    return CLI_EXIT_OK;
 }
 
 /* ---- progress bar ---- */

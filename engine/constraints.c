@@ -83,15 +83,16 @@ static gm_status check_duplicates(const gm_constraint *c, size_t k, sort_item *i
         items[n] = (sort_item){(double)c[n].vertex, 0.0, n};
     if (find_duplicate(items, k, &i, &j))
         return gmi_error_element(err, GM_E_INVALID_ARG, (long)j,
-                                 "constraints %zu and %zu use the same vertex %lld", i, j,
-                                 (long long)c[j].vertex);
+                                 "constraints[%zu] and constraints[%zu] use the same vertex %lld",
+                                 i, j, (long long)c[j].vertex);
     for (size_t n = 0; n < k; n++)
         items[n] = (sort_item){c[n].x, c[n].y, n};
     if (find_duplicate(items, k, &i, &j)) {
         char bx[40], by[40];
-        return gmi_error_element(err, GM_E_INVALID_ARG, (long)j,
-                                 "constraints %zu and %zu use the same pixel (%s, %s)", i, j,
-                                 fmt_coord(c[j].x, bx), fmt_coord(c[j].y, by));
+        return gmi_error_element(
+            err, GM_E_INVALID_ARG, (long)j,
+            "constraints[%zu] and constraints[%zu] use the same pixel (%s, %s)", i, j,
+            fmt_coord(c[j].x, bx), fmt_coord(c[j].y, by));
     }
     return GM_OK;
 }
@@ -102,22 +103,22 @@ static gm_status check_entry(const gm_constraint *c, size_t i, const gm_mesh *me
     size_t n = gm_mesh_vertex_count(mesh);
     if (c->vertex < 0 || (uint64_t)c->vertex >= (uint64_t)n)
         return gmi_error_element(err, GM_E_INVALID_ARG, (long)i,
-                                 "constraint %zu: vertex %lld out of range (mesh has %zu "
+                                 "constraints[%zu]: vertex %lld out of range (mesh has %zu "
                                  "vertices)",
                                  i, (long long)c->vertex, n);
     if (!gm_mesh_vertex_in_face(mesh, (size_t)c->vertex))
         return gmi_error_element(err, GM_E_INVALID_ARG, (long)i,
-                                 "constraint %zu: vertex %lld belongs to no face", i,
+                                 "constraints[%zu]: vertex %lld belongs to no face", i,
                                  (long long)c->vertex);
     char bx[40], by[40];
     if (!isfinite(c->x) || !isfinite(c->y))
         return gmi_error_element(err, GM_E_INVALID_ARG, (long)i,
-                                 "constraint %zu: pixel (%s, %s) is not finite", i,
+                                 "constraints[%zu]: pixel (%s, %s) is not finite", i,
                                  fmt_coord(c->x, bx), fmt_coord(c->y, by));
     if (c->x < 0.0 || c->y < 0.0 || c->x > (double)width || c->y > (double)height)
         return gmi_error_element(err, GM_E_INVALID_ARG, (long)i,
-                                 "constraint %zu: pixel (%s, %s) outside the %lld x %lld image", i,
-                                 fmt_coord(c->x, bx), fmt_coord(c->y, by), (long long)width,
+                                 "constraints[%zu]: pixel (%s, %s) outside the %lld x %lld image",
+                                 i, fmt_coord(c->x, bx), fmt_coord(c->y, by), (long long)width,
                                  (long long)height);
     return GM_OK;
 }

@@ -560,6 +560,44 @@ static gm_status strip_list(ply *y, const prop *p, gm_error *err)
     return st;
 }
 
+/* The blanks of gmi_cursor_token. */
+static int is_space(char ch)
+{
+    return ch == ' ' || ch == '\t' || ch == '\r' || ch == '\v' || ch == '\f';
+}
+
+/* ASCII PLY has one record per line. Without this check a value too many or too few on a
+ * line shifts every later value, and the error (if any) names some later record. */
+static long ascii_record_start(ply *y)
+{
+    const char *p = y->c.p;
+    while (p < y->c.end && (*p == '\n' || is_space(*p)))
+        y->c.line += *p++ == '\n';
+    y->c.p = p;
+    return y->c.line;
+}
+
+static gm_status ascii_record_end(ply *y, long line, gm_error *err)
+{
+    const elem *e = y->cur;
+    if (y->c.line != line) {
+        long next = y->c.line;
+        y->c.line = line;
+        return fail(y, GM_E_PARSE, err,
+                    "fewer values on the line than the header's %d properties of '%.*s' (the "
+                    "record continues on line %ld)",
+                    e->nprops, e->name_len, e->name, next);
+    }
+    const char *p = y->c.p;
+    while (p < y->c.end && is_space(*p))
+        p++;
+    if (p < y->c.end && *p != '\n')
+        return fail(y, GM_E_PARSE, err,
+                    "more values on the line than the header's %d properties of '%.*s'", e->nprops,
+                    e->name_len, e->name);
+    return GM_OK;
+}
+
 static gm_status element(ply *y, int i, gm_error *err)
 {
     const elem *e = &y->elems[i];
@@ -579,18 +617,21 @@ static gm_status element(ply *y, int i, gm_error *err)
     }
     gm_status st = GM_OK;
     for (y->rec = 0; y->rec < e->count && st == GM_OK; y->rec++) {
+        long line = y->format == F_ASCII ? ascii_record_start(y) : 0;
         if (i == y->vertex) {
             st = vertex_record(y, e, err);
-            continue;
+        } else {
+            for (int k = e->first; k < e->first + e->nprops && st == GM_OK; k++) {
+                if (k == y->face_list && i == y->face)
+                    st = face_list(y, &y->props[k], err);
+                else if (k == y->strip_list && i == y->strips)
+                    st = strip_list(y, &y->props[k], err);
+                else
+                    st = skip_prop(y, &y->props[k], err);
+            }
         }
-        for (int k = e->first; k < e->first + e->nprops && st == GM_OK; k++) {
-            if (k == y->face_list && i == y->face)
-                st = face_list(y, &y->props[k], err);
-            else if (k == y->strip_list && i == y->strips)
-                st = strip_list(y, &y->props[k], err);
-            else
-                st = skip_prop(y, &y->props[k], err);
-        }
+        if (st == GM_OK && y->format == F_ASCII)
+            st = ascii_record_end(y, line, err);
     }
     return st;
 }

@@ -15,6 +15,7 @@
  * the vertices joined by faces; the genus is sum over components of (2 - chi - b) / 2.
  */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -309,4 +310,31 @@ gm_status gm_mesh_summarize(const gm_mesh *mesh, gm_mesh_summary *s, gm_error *e
     geometry(mesh, s);
     s->euler = (s->vertices - s->unreferenced_vertices) - s->edges + s->faces;
     return GM_OK;
+}
+
+int gm_mesh_summary_warning(const gm_mesh_summary *s, size_t i, char *buf, size_t cap)
+{
+    const struct {
+        int64_t n;
+        const char *one, *many, *why;
+    } w[] = {
+        {s->unreferenced_vertices, "unreferenced vertex", "unreferenced vertices", " (in no face)"},
+        {s->degenerate_faces, "degenerate face", "degenerate faces", " (zero area)"},
+        {s->non_manifold_edges, "non-manifold edge", "non-manifold edges",
+         " (used by more than two faces)"},
+        {s->non_manifold_vertices, "non-manifold vertex", "non-manifold vertices",
+         " (faces around them form several fans)"},
+        {s->components > 1 ? s->components : 0, "", "connected components", ""},
+        {s->inconsistent_edges, "inconsistently oriented edge", "inconsistently oriented edges",
+         " (both faces run the same way)"},
+    };
+    for (size_t k = 0; k < sizeof w / sizeof w[0]; k++) {
+        if (w[k].n <= 0 || i-- > 0)
+            continue;
+        if (cap)
+            snprintf(buf, cap, "%lld %s%s", (long long)w[k].n, w[k].n == 1 ? w[k].one : w[k].many,
+                     w[k].why);
+        return 1;
+    }
+    return 0;
 }

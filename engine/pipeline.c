@@ -188,24 +188,8 @@ typedef struct run {
     gm_constraint *cons; /* the constraints in use: the user's minus dropped outliers */
     size_t k;
     size_t *origin; /* index in the user's list of each constraint in use */
+    gm_mesh_summary mesh_summary;
 } run;
-
-static double diagonal(const gm_mesh *m)
-{
-    size_t nv = gm_mesh_vertex_count(m);
-    const double *p = gm_mesh_positions(m);
-    double lo[3] = {GMI_INF, GMI_INF, GMI_INF}, hi[3] = {-GMI_INF, -GMI_INF, -GMI_INF};
-    for (size_t v = 0; v < nv; v++) {
-        if (!gm_mesh_vertex_in_face(m, v))
-            continue;
-        for (int c = 0; c < 3; c++) {
-            lo[c] = fmin(lo[c], p[3 * v + c]);
-            hi[c] = fmax(hi[c], p[3 * v + c]);
-        }
-    }
-    return sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
-                (hi[2] - lo[2]) * (hi[2] - lo[2]));
-}
 
 static gm_status stage_begin(run *x, gm_stage s, gmi_ticker *tk, double *t0)
 {
@@ -656,6 +640,9 @@ static void advise(run *x)
 {
     const gm_job *job = x->job;
     gm_result_info *in = &x->r->info;
+    char text[160];
+    for (size_t i = 0; gm_mesh_summary_warning(&x->mesh_summary, i, text, sizeof text); i++)
+        warn(x->r, "mesh: %s", text);
     if (job->params.smoothness == GM_SMOOTHNESS_PAPER) {
         double margin = 0.05 * (double)(x->w < x->h ? x->w : x->h);
         for (size_t c = 0; c < x->k; c++) {
@@ -753,7 +740,15 @@ gm_status gm_pipeline_run(const gm_job *job, const gm_progress *progress, gm_res
     info->faces = (int64_t)gm_mesh_face_count(job->mesh);
     info->triangles = (int64_t)gm_mesh_triangle_count(job->mesh);
     info->k = (int64_t)job->k;
-    info->diag = diagonal(job->mesh);
+    /* the summary's findings go into the report's warnings (SPEC section 1: reported, not
+     * errors); its diagonal is SPEC section 3's diag */
+    double t_summary = gmi_now();
+    if ((st = gm_mesh_summarize(job->mesh, &x.mesh_summary, err)) != GM_OK) {
+        gmi_free(x.cons), gmi_free(x.origin), gm_result_free(x.r);
+        return st;
+    }
+    info->seconds[GM_STAGE_LOAD] += gmi_now() - t_summary;
+    info->diag = x.mesh_summary.diagonal;
     info->threshold_abs = job->params.threshold * info->diag * (double)job->k;
     if ((st = deform_initial(&x, err)) == GM_OK && !job->initial_only &&
         (st = geodesics_mesh(&x, err)) == GM_OK && (st = outliers(&x, err)) == GM_OK &&

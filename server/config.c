@@ -481,7 +481,8 @@ srv_status srv_config_check(const srv_config *cfg, srv_error *err)
 void srv_config_usage(void)
 {
     printf("usage: geomaskd [--config FILE] [--SETTING VALUE ...]\n"
-           "       geomaskd --schema | --migrate-only [--migrate-to N] [--data DIR]\n\n"
+           "       geomaskd --schema | --migrate-only [--migrate-to N] [--data DIR]\n"
+           "       geomaskd --version | --help\n\n"
            "Every setting is also a config file key and an environment variable\n"
            "GEOMASKD_<SETTING> (upper case); flags override the environment, which overrides\n"
            "the file (GEOMASKD_CONFIG names it).\n\n");

@@ -174,6 +174,7 @@ static void api_setup(daemon_state *d)
     ac->max_wait = d->cfg.max_wait;
     ac->retry_after = d->cfg.retry_after;
     ac->keepalive_ms = d->cfg.sse_keepalive * 1000;
+    ac->engine_threads = srv_engine_threads(&d->cfg);
     ac->openapi = srv_openapi.data;
     ac->openapi_len = srv_openapi.size;
     d->api.be = srv_backend_api(&d->be);
@@ -280,11 +281,13 @@ static int run_mode(const mode *m, daemon_state *d)
  * CHOLMOD asks libgomp for a team of 4 threads itself, which only OMP_THREAD_LIMIT caps, and
  * libgomp reads it once, when it is loaded, before main: so an unset limit is set and the
  * daemon executes itself again (measured on the 2-core machines: the 512² factorization
- * takes 0.7 s instead of 1.2–1.4 s). GEOMASK_KEEP_OPENMP=1 opts out.
+ * takes 0.7 s instead of 1.2–1.4 s). GEOMASK_KEEP_OPENMP opts out with a non-empty value
+ * other than "0" (so GEOMASK_KEEP_OPENMP=0 reads as "no", as a reader would expect).
  */
 static void limit_openmp(char **argv)
 {
-    if (getenv("OMP_THREAD_LIMIT") || getenv("GEOMASK_KEEP_OPENMP"))
+    const char *keep = getenv("GEOMASK_KEEP_OPENMP");
+    if (getenv("OMP_THREAD_LIMIT") || (keep && *keep && strcmp(keep, "0") != 0))
         return;
     if (setenv("OMP_THREAD_LIMIT", "1", 1) == 0)
         execv("/proc/self/exe", argv); /* returns only on failure: run as we are */

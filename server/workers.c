@@ -235,6 +235,9 @@ static gm_status prepare_run(srv_workers *w, run *r, gm_error *e)
                             e);
     if (st != GM_OK)
         return st;
+    /* The server decides (openapi Params.threads): submission stored this same value, but a
+     * job queued before a restart runs with the setting of the daemon running it, and
+     * report.json's params show what was used. */
     r->params.threads = srv_engine_threads(w->cfg);
     r->load_seconds = srv_mono() - t0;
     if (srv_cache_grid(w->cache, gm_image_width(r->image), gm_image_height(r->image), &r->grid,

@@ -48,6 +48,8 @@ typedef struct gmd {
     char base[64];
     char *argv[64];
     int argc;
+    const char *const *env; /* NULL-terminated, applied in the child last: "NAME=value" sets,
+                               "NAME" unsets (e.g. the OMP_THREAD_LIMIT set below) */
 } gmd;
 
 static inline double gmd_now(void)
@@ -312,6 +314,16 @@ static inline pid_t gmd_spawn(gmd *d, const char *const *extra)
         setenv("OMP_NUM_THREADS", "1", 0);
         setenv("OMP_THREAD_LIMIT", "1", 0); /* CHOLMOD asks num_threads(4) explicitly */
         setenv("OPENBLAS_NUM_THREADS", "1", 0);
+        for (const char *const *e = d->env; e && *e; e++) {
+            const char *eq = strchr(*e, '=');
+            char name[128];
+            size_t n = eq ? (size_t)(eq - *e) : strlen(*e);
+            snprintf(name, sizeof name, "%.*s", (int)n, *e);
+            if (eq)
+                setenv(name, eq + 1, 1);
+            else
+                unsetenv(name);
+        }
         int fd = open(log, O_WRONLY | O_CREAT | O_APPEND, 0644);
         if (fd >= 0) {
             dup2(fd, STDERR_FILENO);

@@ -147,6 +147,13 @@ static void test_ownership_and_quota(void)
         if (done)
             break;
     }
+    /* with keys an artifact is alice's: no shared cache may keep it for others */
+    snprintf(path, sizeof path, "/v1/jobs/%s/artifacts/report.json", id);
+    CHECK_EQ_INT(req("GET", path, NULL, 0, ALICE, &r), 200);
+    char cc[96];
+    CHECK_STR_EQ(gmd_header(&r, "Cache-Control", cc, sizeof cc),
+                 "private, max-age=31536000, immutable");
+    gmd_resp_free(&r);
     CHECK_EQ_INT(req("POST", "/v1/jobs", body2, strlen(body2), ALICE, NULL), 202);
     free(body);
     free(body2);

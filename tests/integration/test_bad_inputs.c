@@ -5,6 +5,8 @@
  * ids, constraints breaking SPEC section 1, bad parameters, idempotency misuse, unknown
  * routes and methods.
  */
+#include <geomask/pipeline.h>
+
 #include "gmd.h"
 
 static gmd d;
@@ -233,13 +235,38 @@ static void test_bad_jobs(void)
     char *good = gmd_job_body(&c, -1, 0, NULL);
     /* good constraints, bad parameters */
     good[strlen(good) - 1] = 0;
+    /* the pointer names the member (out of range, unknown, wrong type, bad element) */
+    static const char *const bad_params[][2] = {
+        {"{\"sigma\": 2, \"omega\": -1}", "/params/omega"},
+        {"{\"colour\": \"red\"}", "/params/colour"},
+        {"{\"geodesics\": \"teleport\"}", "/params/geodesics"},
+        {"{\"subpixel\": 1}", "/params/subpixel"},
+        {"{\"mismatch_ratio\": [2, 1]}", "/params/mismatch_ratio"},
+        {"{\"outputs\": [\"surface.ply\", \"texture.png\", \"nope.ply\"]}", "/params/outputs/2"},
+        {"{\"a/b~c\": 1}", "/params/a~1b~0c"},
+        {"5", "/params"},
+    };
     char bp[4096];
-    snprintf(bp, sizeof bp, "%s, \"params\": {\"omega\": -1}}", good);
-    job(bp, 422, "validation", "/params");
-    snprintf(bp, sizeof bp, "%s, \"params\": {\"colour\": \"red\"}}", good);
-    job(bp, 422, "validation", "/params");
-    snprintf(bp, sizeof bp, "%s, \"params\": {\"geodesics\": \"teleport\"}}", good);
-    job(bp, 422, "validation", "/params");
+    for (size_t i = 0; i < sizeof bad_params / sizeof *bad_params; i++) {
+        snprintf(bp, sizeof bp, "%s, \"params\": %s}", good, bad_params[i][0]);
+        job(bp, 422, "validation", bad_params[i][1]);
+    }
+    /* the outputs message lists every name the server takes (gm_output_name and the files
+     * that come with them) */
+    snprintf(bp, sizeof bp, "%s, \"params\": {\"outputs\": [\"nope.ply\"]}}", good);
+    gmd_resp r;
+    gmd_request(&d, "POST", "/v1/jobs", bp, strlen(bp), &r);
+    json_t *j = gmd_resp_json(&r);
+    const char *detail = json_string_value(json_object_get(j, "detail"));
+    const char *names[] = {"surface.ply", "initial.ply",  "textured.obj", "textured.mtl",
+                           "texture.png", "textured.ply", "report.json"};
+    for (size_t i = 0; i < sizeof names / sizeof *names; i++)
+        CHECK_MSG(detail && strstr(detail, names[i]), "outputs message lacks %s: %s", names[i],
+                  detail ? detail : "");
+    for (unsigned b = 1; b & GM_OUTPUT_ALL; b <<= 1)
+        CHECK_MSG(detail && strstr(detail, gm_output_name(b)), "lacks %s", gm_output_name(b));
+    json_decref(j);
+    gmd_resp_free(&r);
     free(good);
 }
 

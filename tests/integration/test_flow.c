@@ -112,11 +112,27 @@ static char *stream_events(const char *id, const char *last_event_id, long *stat
     return s.text;
 }
 
+/* engine_threads 0 (the default): the cores shared among gmd_spawn's 2 workers */
+static long server_threads(void)
+{
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    return cores / 2 > 0 ? cores / 2 : 1;
+}
+
 static void test_job_events(void)
 {
-    char *body = gmd_job_body(&c, -1, 0, "{\"smoothness\": \"thin_plate\"}");
-    CHECK_EQ_INT(gmd_submit(&d, body, job_id), 202);
+    /* threads is the server's to decide: the job shows the value it runs with */
+    char *body = gmd_job_body(&c, -1, 0, "{\"smoothness\": \"thin_plate\", \"threads\": 256}");
+    gmd_resp sr;
+    gmd_request(&d, "POST", "/v1/jobs", body, strlen(body), &sr);
     free(body);
+    CHECK_EQ_INT(sr.status, 202);
+    json_t *sj = gmd_resp_json(&sr);
+    snprintf(job_id, sizeof job_id, "%s", json_string_value(json_object_get(sj, "id")));
+    CHECK_EQ_INT(json_integer_value(json_object_get(json_object_get(sj, "params"), "threads")),
+                 server_threads());
+    json_decref(sj);
+    gmd_resp_free(&sr);
     long st = 0;
     char *text = stream_events(job_id, NULL, &st);
     CHECK_EQ_INT(st, 200);
@@ -192,11 +208,20 @@ static void test_poll_etag_and_wait(void)
     CHECK_EQ_INT(r.status, 304);
     CHECK(r.seconds < 10);
     gmd_resp_free(&r);
-    /* over max_wait: rejected */
+    /* over max_wait: granted up to max_wait (a finished job answers at once), not refused */
     snprintf(path, sizeof path, "/v1/jobs/%s?wait=100000", job_id);
     gmd_request(&d, "GET", path, NULL, 0, &r);
-    CHECK_EQ_INT(r.status, 422);
+    CHECK_EQ_INT(r.status, 200);
+    CHECK(r.seconds < 10);
     gmd_resp_free(&r);
+    /* not a number of seconds: refused */
+    const char *bad[] = {"-1", "abc", "5s", ""};
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
+        snprintf(path, sizeof path, "/v1/jobs/%s?wait=%s", job_id, bad[i]);
+        gmd_request(&d, "GET", path, NULL, 0, &r);
+        CHECK_MSG(r.status == 422, "wait=%s -> %ld", bad[i], r.status);
+        gmd_resp_free(&r);
+    }
 }
 
 /* A fresh job followed by long-poll only: ?wait with the ETag of the queued job answers
@@ -244,6 +269,9 @@ static void check_artifact(const char *name, const char *media, const char *sha)
     CHECK_STR_EQ(hex, sha);
     snprintf(want, sizeof want, "\"sha256:%s\"", hex);
     CHECK_STR_EQ(gmd_header(&r, "ETag", buf, sizeof buf), want);
+    /* no keys configured: any cache may keep it, forever (the bytes are its ETag) */
+    CHECK_STR_EQ(gmd_header(&r, "Cache-Control", buf, sizeof buf),
+                 "public, max-age=31536000, immutable");
     size_t full = r.len;
     char *bytes = r.body;
     r.body = NULL;
@@ -264,14 +292,32 @@ static void check_artifact(const char *name, const char *media, const char *sha)
     CHECK_EQ_INT(r.status, 206);
     CHECK(r.len == 5 && !memcmp(r.body, bytes + full - 5, 5));
     gmd_resp_free(&r);
-    /* past the end: 416 */
+    /* past the end, or an empty suffix: 416 */
     char rh[64];
     snprintf(rh, sizeof rh, "Range: bytes=%zu-", full + 10);
-    const char *h3[] = {rh, NULL};
-    o.headers = h3;
-    gmd_request_ex(&d, "GET", path, NULL, 0, &o, &r);
-    CHECK_EQ_INT(r.status, 416);
-    gmd_resp_free(&r);
+    const char *unsat[] = {rh, "Range: bytes=-0", "Range: bytes=99999999999999999999999-"};
+    for (size_t i = 0; i < sizeof unsat / sizeof *unsat; i++) {
+        const char *h3[] = {unsat[i], NULL};
+        o.headers = h3;
+        gmd_request_ex(&d, "GET", path, NULL, 0, &o, &r);
+        CHECK_MSG(r.status == 416, "%s -> %ld", unsat[i], r.status);
+        gmd_resp_free(&r);
+    }
+    /* not RFC 9110 byte-range syntax (signs, blanks, last < first, several ranges): the
+     * header is ignored and the whole file sent */
+    const char *invalid[] = {"Range: bytes=1--3",    "Range: bytes=+0-5", "Range: bytes=0-+5",
+                             "Range: bytes= 0-5",    "Range: bytes=0 -5", "Range: bytes=5-2",
+                             "Range: bytes=--5",     "Range: bytes=-+5",  "Range: bytes=0x1-5",
+                             "Range: bytes=0-1,3-4", "Range: items=0-5",  "Range: bytes="};
+    for (size_t i = 0; i < sizeof invalid / sizeof *invalid; i++) {
+        const char *h5[] = {invalid[i], NULL};
+        o.headers = h5;
+        gmd_request_ex(&d, "GET", path, NULL, 0, &o, &r);
+        CHECK_MSG(r.status == 200 && r.len == full && !memcmp(r.body, bytes, full), "%s -> %ld",
+                  invalid[i], r.status);
+        CHECK(gmd_header(&r, "Content-Range", buf, sizeof buf) == NULL);
+        gmd_resp_free(&r);
+    }
     /* cached copy still good */
     char inm[128];
     snprintf(inm, sizeof inm, "If-None-Match: \"sha256:%s\"", sha);
@@ -345,6 +391,9 @@ static void test_parse_results(void)
     CHECK_STR_EQ(json_string_value(json_object_get(json_object_get(rep, "service"), "job")),
                  job_id);
     CHECK(json_is_object(json_object_get(rep, "metrics")));
+    /* the threads the run used, as the job said */
+    CHECK_EQ_INT(json_integer_value(json_object_get(json_object_get(rep, "params"), "threads")),
+                 server_threads());
     json_decref(rep);
     snprintf(path, sizeof path, "/v1/jobs/%s/artifacts/texture.png", job_id);
     gmd_resp r;

@@ -1,7 +1,7 @@
 /*
- * Limits are answered, never crashed on: the queue length (503 + Retry-After), bodies held
- * in memory at once (503), connections per client address, idle connections (timeout),
- * oversized headers (431).
+ * Limits are answered, never crashed on: the queue length (503 + Retry-After), long-polls
+ * past max_wait (held max_wait), bodies held in memory at once (503), connections per
+ * client address, idle connections (timeout), oversized headers (431).
  */
 #include <arpa/inet.h>
 #include <poll.h>
@@ -9,12 +9,13 @@
 #include "gmd.h"
 
 static gmd d;
-static gmd_case big;
+static gmd_case big, slow; /* slow: a job that runs for seconds even on a release build */
 
 static void test_start(void)
 {
     gmd_fresh_dir(&d, "limits");
     CHECK(gmd_case_make(160, 1800, 8, 41, &big) == 0);
+    CHECK(gmd_case_make(640, 1800, 8, 43, &slow) == 0);
     const char *args[] = {"--workers",
                           "1",
                           "--max-queue",
@@ -27,16 +28,20 @@ static void test_start(void)
                           "150k",
                           "--max-body-mesh",
                           "1M",
+                          "--max-wait",
+                          "1",
                           NULL};
     CHECK(gmd_start(&d, args) == 0);
     CHECK(gmd_case_upload(&d, &big) == 0);
+    CHECK(gmd_case_upload(&d, &slow) == 0);
 }
 
 static void test_queue_full(void)
 {
     char ids[3][40];
     for (int i = 0; i < 3; i++) {
-        char *body = gmd_job_body(&big, 0, gmd_other_vertex(&big, 0, i + 1), NULL);
+        gmd_case *c = i == 0 ? &slow : &big;
+        char *body = gmd_job_body(c, 0, gmd_other_vertex(c, 0, i + 1), NULL);
         CHECK_EQ_INT(gmd_submit(&d, body, ids[i]), 202);
         free(body);
         if (i == 0) /* the first one runs, the next two fill the queue */
@@ -51,11 +56,28 @@ static void test_queue_full(void)
     CHECK(gmd_header(&r, "Retry-After", ra, sizeof ra) && strtol(ra, NULL, 10) > 0);
     CHECK_STR_EQ(gmd_problem_type(&r, type, sizeof type), "urn:geomask:problem:queue-full");
     gmd_resp_free(&r);
+    /* A long-poll asking more than max_wait (1 s) is held for max_wait, not refused. Without
+     * If-None-Match it waits for the job to finish, which the last of three queued jobs on
+     * one worker does not do within a second (a queued job's representation changes as the
+     * jobs ahead of it run, so an If-None-Match poll would be answered early). */
+    char path[128];
+    snprintf(path, sizeof path, "/v1/jobs/%s?wait=3600", ids[2]);
+    gmd_opts o = {NULL, 0, 30000};
+    gmd_request_ex(&d, "GET", path, NULL, 0, &o, &r);
+    CHECK_EQ_INT(r.status, 200);
+    json_t *job = json_loadb(r.body, r.len, 0, NULL);
+    const char *status = json_string_value(json_object_get(job, "status"));
+    CHECK_MSG(status && (!strcmp(status, "queued") || !strcmp(status, "running")),
+              "the job finished within the wait (%s): make the jobs ahead slower",
+              status ? status : "?");
+    CHECK_MSG(r.seconds >= 0.8 && r.seconds < 10, "held %.2f s", r.seconds);
+    json_decref(job);
+    gmd_resp_free(&r);
     for (int i = 2; i >= 0; i--) {
-        char path[128];
         snprintf(path, sizeof path, "/v1/jobs/%s/cancel", ids[i]);
         gmd_request(&d, "POST", path, NULL, 0, &r);
-        CHECK_EQ_INT(r.status, 202);
+        /* the first job may have finished on a fast build */
+        CHECK_MSG(r.status == 202 || (i == 0 && r.status == 409), "cancel %d: %ld", i, r.status);
         gmd_resp_free(&r);
     }
 }
@@ -142,6 +164,7 @@ static void test_connections(void)
     if (gmt_failures)
         gmd_dump_log(&d);
     gmd_case_free(&big);
+    gmd_case_free(&slow);
 }
 
 GMT_MAIN(GMT_CASE(test_start), GMT_CASE(test_queue_full), GMT_CASE(test_inflight_bodies),

@@ -12,6 +12,8 @@
 
 #include <jansson.h>
 
+#include <geomask/pipeline.h>
+
 #include "harness.h"
 
 typedef struct run_result {
@@ -32,19 +34,24 @@ static void slurp(const char *path, char *buf, size_t cap)
     }
 }
 
-/* Run `geomask info ARGS` with stdout and stderr captured. */
-static void run_info(const char *args, run_result *r)
+/* Run `geomask COMMAND ARGS` with stdout and stderr captured. */
+static void run_command(const char *command, const char *args, run_result *r)
 {
     char out_path[512], err_path[512], cmd[2048];
     snprintf(out_path, sizeof out_path, "%s/out.txt", gmt_tmpdir());
     snprintf(err_path, sizeof err_path, "%s/err.txt", gmt_tmpdir());
-    snprintf(cmd, sizeof cmd, "'%s/cli/geomask' info %s >'%s' 2>'%s'", GM_BINARY_DIR, args,
+    snprintf(cmd, sizeof cmd, "'%s/cli/geomask' %s %s >'%s' 2>'%s'", GM_BINARY_DIR, command, args,
              out_path, err_path);
     int status = system(cmd);
     r->exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
     slurp(out_path, r->out, sizeof r->out);
     slurp(err_path, r->err, sizeof r->err);
     r->json = json_loads(r->out, 0, NULL);
+}
+
+static void run_info(const char *args, run_result *r)
+{
+    run_command("info", args, r);
 }
 
 static void info_file(const char *rel, run_result *r)
@@ -187,5 +194,43 @@ static void test_non_images_go_to_the_mesh_parser(void)
     json_decref(r.json);
 }
 
+/* The line of `geomask run --help` that starts with OPTION ends with [DEFAULT]. */
+static void check_help_default(const char *help, const char *option, const char *def)
+{
+    const char *line = strstr(help, option);
+    CHECK_MSG(line != NULL, "%s is not in geomask run --help", option);
+    if (!line)
+        return;
+    const char *end = strchr(line, '\n');
+    char want[64];
+    snprintf(want, sizeof want, "[%s]", def);
+    size_t n = strlen(want), len = end ? (size_t)(end - line) : strlen(line);
+    CHECK_MSG(len >= n && !strncmp(line + len - n, want, n),
+              "%s: the help says '%.*s', the engine's default is %s", option, (int)len, line, want);
+}
+
+/* The help's defaults are the engine's (gm_params_init): the text is written by hand. */
+static void test_run_help_defaults(void)
+{
+    run_result r;
+    run_command("run", "--help", &r);
+    CHECK_EQ_INT(r.exit_code, 0);
+    gm_params p;
+    gm_params_init(&p);
+    check_help_default(r.out, "--geodesics ", gm_geodesic_method_name(p.geodesics.method));
+    check_help_default(r.out, "--smoothness ", gm_smoothness_name(p.smoothness));
+    check_help_default(r.out, "--uv-fill ", gm_uv_fill_name(p.uv_fill));
+    char num[64];
+    snprintf(num, sizeof num, "%g", p.omega);
+    check_help_default(r.out, "--omega ", num);
+    snprintf(num, sizeof num, "%g", p.sigma);
+    check_help_default(r.out, "--sigma ", num);
+    snprintf(num, sizeof num, "%g", p.threshold);
+    check_help_default(r.out, "--threshold ", num);
+    snprintf(num, sizeof num, "%g,%g", p.mismatch_ratio[0], p.mismatch_ratio[1]);
+    check_help_default(r.out, "--mismatch-ratio ", num);
+    json_decref(r.json);
+}
+
 GMT_MAIN(GMT_CASE(test_images), GMT_CASE(test_bad_images), GMT_CASE(test_usage_and_system),
-         GMT_CASE(test_non_images_go_to_the_mesh_parser))
+         GMT_CASE(test_non_images_go_to_the_mesh_parser), GMT_CASE(test_run_help_defaults))

@@ -76,7 +76,7 @@ static void test_each_rule_names_its_entry(void)
 
     c[4].vertex = 99999;
     CHECK_EQ_INT(validate(c, N_OK, &e), GM_E_INVALID_ARG);
-    CHECK_STR_EQ(e.msg, "constraint 4: vertex 99999 out of range (mesh has 122 vertices)");
+    CHECK_STR_EQ(e.msg, "constraints[4]: vertex 99999 out of range (mesh has 122 vertices)");
     CHECK_EQ_INT(e.element, 4);
     c[4].vertex = -1;
     CHECK_EQ_INT(validate(c, N_OK, &e), GM_E_INVALID_ARG);
@@ -86,13 +86,13 @@ static void test_each_rule_names_its_entry(void)
     CHECK_CONTAINS(e.msg, "vertex 122 out of range");
     c[4].vertex = 121; /* the grid's loose vertex */
     CHECK_EQ_INT(validate(c, N_OK, &e), GM_E_INVALID_ARG);
-    CHECK_STR_EQ(e.msg, "constraint 4: vertex 121 belongs to no face");
+    CHECK_STR_EQ(e.msg, "constraints[4]: vertex 121 belongs to no face");
     c[4] = ok_set[4];
 
     c[3].x = 600.0;
     c[3].y = 12.5;
     CHECK_EQ_INT(validate(c, N_OK, &e), GM_E_INVALID_ARG);
-    CHECK_STR_EQ(e.msg, "constraint 3: pixel (600.0, 12.5) outside the 512 x 512 image");
+    CHECK_STR_EQ(e.msg, "constraints[3]: pixel (600.0, 12.5) outside the 512 x 512 image");
     CHECK_EQ_INT(e.element, 3);
     c[3].x = -0.001;
     CHECK_EQ_INT(validate(c, N_OK, &e), GM_E_INVALID_ARG);
@@ -103,7 +103,7 @@ static void test_each_rule_names_its_entry(void)
     CHECK_CONTAINS(e.msg, "pixel (0.1, 512.0000001) outside");
     c[3].y = NAN;
     CHECK_EQ_INT(validate(c, N_OK, &e), GM_E_INVALID_ARG);
-    CHECK_CONTAINS(e.msg, "constraint 3: pixel");
+    CHECK_CONTAINS(e.msg, "constraints[3]: pixel");
     CHECK_CONTAINS(e.msg, "is not finite");
     c[3].y = INFINITY;
     CHECK_EQ_INT(validate(c, N_OK, &e), GM_E_INVALID_ARG);
@@ -119,13 +119,13 @@ static void test_each_rule_names_its_entry(void)
 
     c[3].vertex = c[1].vertex;
     CHECK_EQ_INT(validate(c, N_OK, &e), GM_E_INVALID_ARG);
-    CHECK_STR_EQ(e.msg, "constraints 1 and 3 use the same vertex 12");
+    CHECK_STR_EQ(e.msg, "constraints[1] and constraints[3] use the same vertex 12");
     CHECK_EQ_INT(e.element, 3);
     c[3] = ok_set[3];
     c[4].x = c[0].x;
     c[4].y = c[0].y;
     CHECK_EQ_INT(validate(c, N_OK, &e), GM_E_INVALID_ARG);
-    CHECK_STR_EQ(e.msg, "constraints 0 and 4 use the same pixel (10.0, 20.0)");
+    CHECK_STR_EQ(e.msg, "constraints[0] and constraints[4] use the same pixel (10.0, 20.0)");
     CHECK_EQ_INT(e.element, 4);
 }
 
@@ -138,7 +138,7 @@ static void test_duplicates_report_the_earliest_pair(void)
         c[i] = (gm_constraint){v[i], 10.0 + 30.0 * i, 20.0 + (i * i) % 7 * 11.0};
     gm_error e;
     CHECK_EQ_INT(validate(c, 6, &e), GM_E_INVALID_ARG);
-    CHECK_STR_EQ(e.msg, "constraints 1 and 3 use the same vertex 41");
+    CHECK_STR_EQ(e.msg, "constraints[1] and constraints[3] use the same vertex 41");
 
     /* a large set takes the allocating path; same answer */
     enum { K = 100 };
@@ -149,13 +149,13 @@ static void test_duplicates_report_the_earliest_pair(void)
     big[90].vertex = 70;
     big[95].vertex = 20;
     CHECK_EQ_INT(validate(big, K, &e), GM_E_INVALID_ARG);
-    CHECK_STR_EQ(e.msg, "constraints 70 and 90 use the same vertex 70");
+    CHECK_STR_EQ(e.msg, "constraints[70] and constraints[90] use the same vertex 70");
     big[90].vertex = 90;
     big[95].vertex = 95;
     big[99].x = big[98].x;
     big[99].y = big[98].y;
     CHECK_EQ_INT(validate(big, K, &e), GM_E_INVALID_ARG);
-    CHECK_STR_EQ(e.msg, "constraints 98 and 99 use the same pixel (41.0, 46.0)");
+    CHECK_STR_EQ(e.msg, "constraints[98] and constraints[99] use the same pixel (41.0, 46.0)");
 }
 
 static void test_collinear_and_nearly_collinear(void)
@@ -353,12 +353,14 @@ static const struct {
      0},
     {"too_few", GM_E_INVALID_ARG, "at least 3 constraints are needed, got 2", -1},
     {"vertex_range", GM_E_INVALID_ARG,
-     "constraint 4: vertex 99999 out of range (mesh has 122 vertices)", 4},
-    {"vertex_no_face", GM_E_INVALID_ARG, "constraint 1: vertex 121 belongs to no face", 1},
+     "constraints[4]: vertex 99999 out of range (mesh has 122 vertices)", 4},
+    {"vertex_no_face", GM_E_INVALID_ARG, "constraints[1]: vertex 121 belongs to no face", 1},
     {"pixel_outside", GM_E_INVALID_ARG,
-     "constraint 3: pixel (600.0, 12.5) outside the 512 x 512 image", 3},
-    {"dup_vertex", GM_E_INVALID_ARG, "constraints 2 and 7 use the same vertex 120", 7},
-    {"dup_pixel", GM_E_INVALID_ARG, "constraints 1 and 3 use the same pixel (311.5, 140.0)", 3},
+     "constraints[3]: pixel (600.0, 12.5) outside the 512 x 512 image", 3},
+    {"dup_vertex", GM_E_INVALID_ARG, "constraints[2] and constraints[7] use the same vertex 120",
+     7},
+    {"dup_pixel", GM_E_INVALID_ARG,
+     "constraints[1] and constraints[3] use the same pixel (311.5, 140.0)", 3},
     {"collinear", GM_E_INVALID_ARG, "the constraint pixels are collinear", -1},
 };
 

@@ -60,6 +60,54 @@ static void test_runs_every_stage(void)
     gmt_synth_free(&c);
 }
 
+/* SPEC section 1: what the mesh summary finds is reported in the run's warnings, not only
+ * by `info` and the upload: the synthetic mesh with one vertex no face uses and a second
+ * copy of its first face's corners as a separate triangle far away. */
+static void test_mesh_findings_are_warnings(void)
+{
+    gmt_synth c = small_case(40, 6, 200);
+    size_t nv = gm_mesh_vertex_count(c.mesh), nf = gm_mesh_face_count(c.mesh);
+    const uint32_t *fo = gm_mesh_face_offsets(c.mesh), *fi = gm_mesh_face_indices(c.mesh);
+    double *pos = malloc(sizeof *pos * 3 * (nv + 4));
+    uint32_t *off = malloc(sizeof *off * (nf + 2)), *idx = malloc(sizeof *idx * (fo[nf] + 3));
+    memcpy(pos, gm_mesh_positions(c.mesh), sizeof *pos * 3 * nv);
+    memcpy(off, fo, sizeof *off * (nf + 1));
+    memcpy(idx, fi, sizeof *idx * fo[nf]);
+    for (int q = 0; q < 4; q++) /* three far corners and one unreferenced vertex */
+        for (int d = 0; d < 3; d++)
+            pos[3 * (nv + q) + d] = pos[3 * idx[q % 3] + d] + 50.0 * (d == 2);
+    for (uint32_t q = 0; q < 3; q++)
+        idx[fo[nf] + q] = (uint32_t)nv + q;
+    off[nf + 1] = fo[nf] + 3;
+    gm_mesh *m = NULL;
+    gm_error e;
+    CHECK_OK(gm_mesh_create(pos, nv + 4, off, idx, nf + 1, &m, &e), &e);
+    gm_job j = job_of(&c);
+    j.mesh = m;
+    gm_result *r = NULL;
+    CHECK_OK(gm_pipeline_run(&j, NULL, &r, &e), &e);
+    const gm_result_info *in = r ? gm_result_info_get(r) : NULL;
+    int unreferenced = 0, components = 0;
+    for (size_t w = 0; in && w < in->n_warnings; w++) {
+        unreferenced |= !strcmp(in->warnings[w], "mesh: 1 unreferenced vertex (in no face)");
+        components |= !strcmp(in->warnings[w], "mesh: 2 connected components");
+    }
+    CHECK(unreferenced && components);
+    gm_result_free(r);
+    /* the clean mesh has no such warning */
+    j.mesh = c.mesh;
+    CHECK_OK(gm_pipeline_run(&j, NULL, &r, &e), &e);
+    in = r ? gm_result_info_get(r) : NULL;
+    for (size_t w = 0; in && w < in->n_warnings; w++)
+        CHECK_MSG(strncmp(in->warnings[w], "mesh: ", 6), "warning '%s'", in->warnings[w]);
+    gm_result_free(r);
+    gm_mesh_free(m);
+    free(pos);
+    free(off);
+    free(idx);
+    gmt_synth_free(&c);
+}
+
 static void test_sigma_zero_reproduces_initial(void)
 {
     gmt_synth c = small_case(40, 6, 200);
@@ -210,6 +258,7 @@ static void test_allocation_failures(void)
 }
 
 GMT_MAIN(GMT_CASE(test_runs_every_stage), GMT_CASE(test_sigma_zero_reproduces_initial),
-         GMT_CASE(test_inputs_checked_up_front), GMT_CASE(test_cancel_in_every_stage),
+         GMT_CASE(test_inputs_checked_up_front), GMT_CASE(test_mesh_findings_are_warnings),
+         GMT_CASE(test_cancel_in_every_stage),
          GMT_CASE(test_field_cache_hits_when_one_constraint_moves),
          GMT_CASE(test_allocation_failures))

@@ -138,6 +138,12 @@ typedef struct gm_mesh_summary {
 /* Compute the summary (O(V + F) time, temporary memory). GM_E_NOMEM possible. */
 gm_status gm_mesh_summarize(const gm_mesh *mesh, gm_mesh_summary *out, gm_error *err);
 
+/* The summary's findings SPEC section 1 reports rather than rejects (unreferenced vertices,
+ * degenerate faces, non-manifold edges and vertices, several components, inconsistent
+ * orientation): the i-th one as a sentence in buf (NUL-terminated, truncated to cap).
+ * Returns 1 when there is an i-th one, 0 past the last. One wording for every interface. */
+int gm_mesh_summary_warning(const gm_mesh_summary *s, size_t i, char *buf, size_t cap);
+
 #ifdef __cplusplus
 }
 #endif

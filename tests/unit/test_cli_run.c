@@ -1,0 +1,410 @@
+/*
+ * `geomask example`, `run`, `deform` and `geodesics` run as a user runs them: the built
+ * binary (as test_cli_info.c does), checking what it writes, its messages and exit codes
+ * (cli/cli.h). The inputs are the command's own example at a small size, so each run takes
+ * well under a second.
+ */
+#include <stdarg.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include <jansson.h>
+
+#include "harness.h"
+
+typedef struct run_result {
+    int exit_code;
+    char out[8192];
+    char err[8192];
+} run_result;
+
+static void slurp(const char *path, char *buf, size_t cap)
+{
+    size_t n = 0;
+    unsigned char *d = gmt_read_file(path, &n);
+    buf[0] = 0;
+    if (d) {
+        snprintf(buf, cap, "%s", (const char *)d);
+        free(d);
+    }
+}
+
+/* Run `geomask ARGS` (a printf format; quote paths in it) with stdout and stderr captured. */
+static void run(run_result *r, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void run(run_result *r, const char *fmt, ...)
+{
+    char args[3000], out_path[512], err_path[512], cmd[4096];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(args, sizeof args, fmt, ap);
+    va_end(ap);
+    snprintf(out_path, sizeof out_path, "%s/out.txt", gmt_tmpdir());
+    snprintf(err_path, sizeof err_path, "%s/err.txt", gmt_tmpdir());
+    snprintf(cmd, sizeof cmd, "'%s/cli/geomask' %s >'%s' 2>'%s'", GM_BINARY_DIR, args, out_path,
+             err_path);
+    int status = system(cmd);
+    r->exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    slurp(out_path, r->out, sizeof r->out);
+    slurp(err_path, r->err, sizeof r->err);
+}
+
+/* tmpdir/name (one of four rotating buffers). */
+static const char *tmp(const char *name)
+{
+    static char buf[4][1024];
+    static int slot;
+    char *p = buf[slot++ & 3];
+    snprintf(p, sizeof buf[0], "%s/%s", gmt_tmpdir(), name);
+    return p;
+}
+
+static int exists(const char *dir, const char *name)
+{
+    char path[2600];
+    struct stat st;
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    return stat(path, &st) == 0;
+}
+
+/* The example at 12 cells and 48 pixels, written once into tmpdir/ex. */
+static const char *example(void)
+{
+    static char dir[1024];
+    if (!dir[0]) {
+        snprintf(dir, sizeof dir, "%s", tmp("ex"));
+        run_result r;
+        run(&r, "example --out '%s' --cells 12 --size 48", dir);
+        CHECK_MSG(r.exit_code == 0, "example: exit %d: %s", r.exit_code, r.err);
+    }
+    return dir;
+}
+
+/* `run` on the example into tmpdir/OUT with extra options. */
+static void run_example(run_result *r, const char *command, const char *out, const char *opts)
+{
+    const char *ex = example();
+    run(r,
+        "%s --mesh '%s/face.obj' --image '%s/face.png' --constraints '%s/face.json' "
+        "--out '%s' --quiet %s",
+        command, ex, ex, ex, tmp(out), opts);
+}
+
+/* Every vertex of the example's mesh is in a face, its constraints are on distinct vertices
+ * and `geomask run` accepts them: at 9 cells two landmarks used to share a vertex, and the
+ * default mesh had 68 vertices in no face. */
+static void test_example_is_clean_and_runs(void)
+{
+    static const int cells[] = {8, 9, 13, 0 /* the default, 96 */};
+    for (size_t c = 0; c < sizeof cells / sizeof cells[0]; c++) {
+        char name[64], cells_opt[32] = "";
+        snprintf(name, sizeof name, "ex%d", cells[c]);
+        if (cells[c])
+            snprintf(cells_opt, sizeof cells_opt, "--cells %d", cells[c]);
+        const char *dir = tmp(name);
+        run_result r;
+        run(&r, "example --out '%s' --size 48 %s", dir, cells_opt);
+        CHECK_MSG(r.exit_code == 0, "cells %d: example exit %d: %s", cells[c], r.exit_code, r.err);
+
+        run(&r, "info '%s/face.obj'", dir);
+        json_t *info = json_loads(r.out, 0, NULL);
+        CHECK_MSG(json_is_object(info), "cells %d: info printed %s%s", cells[c], r.out, r.err);
+        json_int_t unref = json_integer_value(json_object_get(info, "unreferenced_vertices"));
+        json_int_t nv = json_integer_value(json_object_get(info, "vertices"));
+        CHECK_MSG(unref == 0, "cells %d: %lld unreferenced vertices", cells[c], (long long)unref);
+        CHECK_MSG(nv > 12, "cells %d: %lld vertices", cells[c], (long long)nv);
+        json_decref(info);
+
+        char path[1200];
+        snprintf(path, sizeof path, "%s/face.json", dir);
+        json_t *cj = json_load_file(path, 0, NULL);
+        json_t *list = json_object_get(cj, "constraints");
+        CHECK_EQ_INT(json_array_size(list), 12);
+        for (size_t a = 0; a < json_array_size(list); a++)
+            for (size_t b = a + 1; b < json_array_size(list); b++) {
+                json_int_t va =
+                    json_integer_value(json_object_get(json_array_get(list, a), "vertex"));
+                json_int_t vb =
+                    json_integer_value(json_object_get(json_array_get(list, b), "vertex"));
+                CHECK_MSG(va != vb, "cells %d: constraints %zu and %zu on vertex %lld", cells[c], a,
+                          b, (long long)va);
+            }
+        json_decref(cj);
+
+        snprintf(name, sizeof name, "ex%d-run", cells[c]);
+        run(&r,
+            "run --mesh '%s/face.obj' --image '%s/face.png' --constraints '%s/face.json' "
+            "--out '%s' --quiet",
+            dir, dir, dir, tmp(name));
+        CHECK_MSG(r.exit_code == 0, "cells %d: run exit %d: %s", cells[c], r.exit_code, r.err);
+        CHECK(exists(tmp(name), "report.json"));
+    }
+}
+
+static void check_outputs_in_report(const char *dir, const char *const *want, size_t n)
+{
+    char path[1200];
+    snprintf(path, sizeof path, "%s/report.json", dir);
+    json_t *rep = json_load_file(path, 0, NULL);
+    json_t *outs = json_object_get(json_object_get(rep, "params"), "outputs");
+    CHECK_MSG(json_array_size(outs) == n, "report.json params.outputs has %zu names",
+              json_array_size(outs));
+    for (size_t i = 0; i < n && i < json_array_size(outs); i++)
+        CHECK_STR_EQ(json_string_value(json_array_get(outs, i)), want[i]);
+    json_decref(rep);
+}
+
+/* --outputs selects the artifacts of SPEC section 4 by their JSON names; report.json is
+ * always written; a wrong name is a usage error naming it and listing the valid ones. */
+static void test_outputs(void)
+{
+    run_result r;
+    run_example(&r, "run", "outs", "--outputs surface.ply,textured.obj");
+    CHECK_MSG(r.exit_code == 0, "exit %d: %s", r.exit_code, r.err);
+    const char *dir = tmp("outs");
+    CHECK(exists(dir, "surface.ply"));
+    CHECK(exists(dir, "textured.obj"));
+    CHECK(exists(dir, "textured.mtl"));
+    CHECK(exists(dir, "texture.png"));
+    CHECK(exists(dir, "report.json"));
+    CHECK(!exists(dir, "initial.ply"));
+    CHECK(!exists(dir, "textured.ply"));
+    static const char *const want[] = {"surface.ply", "textured.obj", "report.json"};
+    check_outputs_in_report(dir, want, 3);
+
+    run_example(&r, "run", "outs-bad", "--outputs surface.ply,bogus.ply");
+    CHECK_EQ_INT(r.exit_code, 2);
+    CHECK_CONTAINS(r.err, "'bogus.ply'");
+    static const char *const all[] = {"surface.ply", "initial.ply", "textured.obj", "textured.ply",
+                                      "report.json"};
+    for (size_t i = 0; i < 5; i++)
+        CHECK_CONTAINS(r.err, all[i]);
+    CHECK(!exists(tmp("outs-bad"), "report.json"));
+    run_example(&r, "run", "outs-bad", "--outputs 'surface.ply,'");
+    CHECK_EQ_INT(r.exit_code, 2);
+    CHECK_CONTAINS(r.err, "''");
+
+    /* deform writes initial.ply at most */
+    run_example(&r, "deform", "outs-deform", "--outputs report.json");
+    CHECK_MSG(r.exit_code == 0, "exit %d: %s", r.exit_code, r.err);
+    CHECK(exists(tmp("outs-deform"), "report.json"));
+    CHECK(!exists(tmp("outs-deform"), "initial.ply"));
+    run_example(&r, "deform", "outs-deform2", "--outputs surface.ply");
+    CHECK_EQ_INT(r.exit_code, 2);
+    CHECK_CONTAINS(r.err, "'surface.ply' is not one of initial.ply, report.json");
+
+    run(&r, "run --help");
+    CHECK_CONTAINS(r.out, "--outputs A,B,...");
+    run(&r, "deform --help");
+    CHECK_CONTAINS(r.out, "--outputs");
+}
+
+/* Out-of-range numbers are refused with the option's name and the value as typed, never
+ * clamped (--image-step 5000 used to become 1000 and be refused as "image_step ... got
+ * 1000"; --threads 300 silently became 256). */
+static void test_numbers_refused_not_clamped(void)
+{
+    static const struct {
+        const char *command, *option, *value;
+    } cases[] = {
+        {"run", "--image-step", "5000"},
+        {"run", "--image-step", "17"},
+        {"run", "--threads", "300"},
+        {"run", "--threads", "-1"},
+        {"run", "--omega", "0"},
+        {"run", "--sigma", "-1"},
+        {"run", "--threshold", "inf"},
+        {"run", "--heat-time", "-0.5"},
+        {"run", "--mismatch-ratio", "2,1"},
+        {"run", "--mismatch-ratio", "0.8"},
+        {"deform", "--threads", "300"},
+        {"geodesics", "--threads", "300"},
+        {"geodesics", "--heat-time", "-1"},
+        {"example", "--size", "5"},
+        {"example", "--cells", "7"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        const char *c = cases[i].command, *base = "--mesh m.obj --image i.png --constraints c.json";
+        if (!strcmp(c, "geodesics"))
+            base = "--mesh m.obj --sources 0";
+        else if (!strcmp(c, "example"))
+            base = "";
+        run_result r;
+        run(&r, "%s %s --out '%s' %s '%s'", c, base, tmp("nums"), cases[i].option, cases[i].value);
+        CHECK_MSG(r.exit_code == 2, "%s %s %s: exit %d", cases[i].command, cases[i].option,
+                  cases[i].value, r.exit_code);
+        char typed[64], json_name[64];
+        snprintf(typed, sizeof typed, "'%s'", cases[i].value);
+        CHECK_CONTAINS(r.err, cases[i].option);
+        CHECK_CONTAINS(r.err, typed);
+        /* the engine's wording names the JSON parameter ("image_step must be ...") */
+        snprintf(json_name, sizeof json_name, "%s must", cases[i].option + 2);
+        for (char *p = json_name; *p; p++)
+            *p = *p == '-' ? '_' : *p;
+        CHECK_MSG(!strstr(r.err, json_name), "%s", r.err);
+        CHECK_MSG(!strstr(r.err, "1000"), "%s", r.err);
+    }
+    /* the bounds themselves are accepted */
+    run_result r;
+    run_example(&r, "deform", "threads256", "--threads 256 --outputs report.json");
+    CHECK_MSG(r.exit_code == 0, "exit %d: %s", r.exit_code, r.err);
+}
+
+/* An option given last without its value says so, in every subcommand (example --size used
+ * to be "unknown option"). */
+static void test_missing_values(void)
+{
+    static const char *const cases[][2] = {
+        {"example", "--out"},       {"example", "--size"},
+        {"example", "--cells"},     {"run", "--mesh"},
+        {"run", "--out"},           {"run", "--outputs"},
+        {"run", "--image-step"},    {"run", "--omega"},
+        {"run", "--preview"},       {"run", "--heat-time"},
+        {"run", "--threads"},       {"deform", "--outputs"},
+        {"deform", "--smoothness"}, {"geodesics", "--mesh"},
+        {"geodesics", "--sources"}, {"geodesics", "--heat-time"},
+        {"geodesics", "--threads"}, {"geodesics", "--format"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        run_result r;
+        run(&r, "%s %s", cases[i][0], cases[i][1]);
+        CHECK_MSG(r.exit_code == 2, "%s %s: exit %d", cases[i][0], cases[i][1], r.exit_code);
+        char want[96];
+        snprintf(want, sizeof want, "%s needs a value", cases[i][1]);
+        CHECK_CONTAINS(r.err, want);
+    }
+    static const char *const commands[] = {"example", "run", "deform", "geodesics"};
+    for (size_t i = 0; i < 4; i++) {
+        run_result r;
+        run(&r, "%s --frobnicate", commands[i]);
+        CHECK_EQ_INT(r.exit_code, 2);
+        CHECK_CONTAINS(r.err, "unknown option '--frobnicate'");
+    }
+}
+
+/* A mesh that does not parse is named, as `run` and `info` name it. */
+static void test_geodesics_names_the_mesh(void)
+{
+    const char *mesh = tmp("broken.obj");
+    FILE *f = fopen(mesh, "wb");
+    fputs("v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n", f);
+    fclose(f);
+    run_result r;
+    run(&r, "geodesics --mesh '%s' --sources 0 --out '%s'", mesh, tmp("broken.f32"));
+    CHECK_EQ_INT(r.exit_code, 3);
+    CHECK_CONTAINS(r.err, mesh);
+    CHECK_CONTAINS(r.err, "line 2");
+}
+
+/* Output paths are checked before any work, and the messages name the user's path (not a
+ * temporary file): --preview into a missing directory used to fail after the whole run. */
+static void test_output_paths_checked_first(void)
+{
+    const char *ex = example();
+    char preview[1200];
+    snprintf(preview, sizeof preview, "%s/missing/x.png", tmp("nowhere"));
+    run_result r;
+    /* wrong inputs are reported first and leave no --out behind */
+    run(&r,
+        "run --mesh '%s/none.obj' --image '%s/face.png' --constraints '%s/face.json' "
+        "--out '%s' --preview '%s'",
+        ex, ex, ex, tmp("early"), preview);
+    CHECK_EQ_INT(r.exit_code, 3);
+    CHECK_CONTAINS(r.err, "none.obj");
+    CHECK(!exists(tmp("early"), ""));
+    /* good inputs: the preview's missing directory is refused before the run */
+    run(&r,
+        "run --mesh '%s/face.obj' --image '%s/face.png' --constraints '%s/face.json' "
+        "--out '%s' --preview '%s'",
+        ex, ex, ex, tmp("early"), preview);
+    CHECK_EQ_INT(r.exit_code, 1);
+    CHECK_CONTAINS(r.err, preview);
+    CHECK_CONTAINS(r.err, "--preview");
+    CHECK_MSG(!strstr(r.err, ".tmp"), "%s", r.err);
+    CHECK(!exists(tmp("early"), "report.json"));
+    CHECK(r.out[0] == 0);
+
+    /* --out is created with its parents, so a preview inside it works */
+    char out[1200];
+    snprintf(out, sizeof out, "%s/a/b", tmp("nested"));
+    run(&r,
+        "run --mesh '%s/face.obj' --image '%s/face.png' --constraints '%s/face.json' "
+        "--out '%s' --preview '%s/p.png' --outputs surface.ply --quiet",
+        ex, ex, ex, out, out);
+    CHECK_MSG(r.exit_code == 0, "exit %d: %s", r.exit_code, r.err);
+    CHECK(exists(out, "p.png"));
+
+    /* --out under a file */
+    const char *file = tmp("plain.txt");
+    FILE *f = fopen(file, "wb");
+    fputs("x\n", f);
+    fclose(f);
+    run(&r,
+        "run --mesh '%s/face.obj' --image '%s/face.png' --constraints '%s/face.json' "
+        "--out '%s/sub'",
+        ex, ex, ex, file);
+    CHECK_EQ_INT(r.exit_code, 1);
+    CHECK_CONTAINS(r.err, "plain.txt");
+    CHECK(r.out[0] == 0);
+
+    run(&r, "geodesics --mesh '%s/face.obj' --sources 0 --out '%s'", ex, preview);
+    CHECK_EQ_INT(r.exit_code, 1);
+    CHECK_CONTAINS(r.err, preview);
+    CHECK_MSG(r.out[0] == 0, "computed before failing: %s", r.out);
+}
+
+static const char *help_line(const char *help, const char *option, char *line, size_t cap)
+{
+    const char *p = strstr(help, option);
+    line[0] = 0;
+    if (p) {
+        p += strspn(p, "\n ");
+        size_t n = strcspn(p, "\n");
+        snprintf(line, cap, "%.*s", (int)n, p);
+    }
+    return line;
+}
+
+/* --heat-time 0 is automatic (the surface kind's default: 1 on meshes) in both helps, and in
+ * `geodesics` it computes what --heat-time 1 does (its help said [1] while run's said [0]). */
+static void test_heat_time_zero_is_automatic(void)
+{
+    static const char *const commands[] = {"run", "geodesics"};
+    for (size_t i = 0; i < 2; i++) {
+        run_result r;
+        char line[256];
+        run(&r, "%s --help", commands[i]);
+        help_line(r.out, "\n  --heat-time", line, sizeof line);
+        size_t n = strlen(line);
+        CHECK_MSG(n > 3 && !strcmp(line + n - 3, "[0]"), "%s: '%s'", commands[i], line);
+        CHECK_CONTAINS(r.out, "0 = automatic: F = 1 on");
+    }
+    const char *ex = example();
+    static const char *const times[] = {"0", "1", "4"};
+    unsigned char *field[3];
+    size_t size[3];
+    for (size_t i = 0; i < 3; i++) {
+        char name[32];
+        snprintf(name, sizeof name, "heat%s.f32", times[i]);
+        run_result r;
+        run(&r,
+            "geodesics --mesh '%s/face.obj' --sources 0,40 --method heat --heat-time %s "
+            "--out '%s' --quiet",
+            ex, times[i], tmp(name));
+        CHECK_MSG(r.exit_code == 0, "--heat-time %s: exit %d: %s", times[i], r.exit_code, r.err);
+        field[i] = gmt_read_file(tmp(name), &size[i]);
+        CHECK(field[i] != NULL && size[i] > 0);
+    }
+    if (field[0] && field[1] && field[2]) {
+        CHECK_MSG(size[0] == size[1] && !memcmp(field[0], field[1], size[0]),
+                  "--heat-time 0 differs from 1");
+        CHECK_MSG(size[0] != size[2] || memcmp(field[0], field[2], size[0]),
+                  "--heat-time has no effect");
+    }
+    for (size_t i = 0; i < 3; i++)
+        free(field[i]);
+}
+
+GMT_MAIN(GMT_CASE(test_example_is_clean_and_runs), GMT_CASE(test_outputs),
+         GMT_CASE(test_numbers_refused_not_clamped), GMT_CASE(test_missing_values),
+         GMT_CASE(test_geodesics_names_the_mesh), GMT_CASE(test_output_paths_checked_first),
+         GMT_CASE(test_heat_time_zero_is_automatic))
