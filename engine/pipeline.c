@@ -268,6 +268,12 @@ static gm_status deform_initial(run *x, gm_error *err)
  * at most a third of the pairs out of the window, and constraints split over two mesh
  * components half of them, so neither is mistaken for outliers.
  */
+/* Image geodesics are measured on about this many grid nodes (params.image_step 0), then
+ * interpolated. The uv error of the ground-truth cases moved by < 0.1 px between 256² and
+ * 32² nodes, and 128² would save 0.4 s of a 4 s Igea 512² job, but camelhead (the hardest
+ * shared case) lost coverage beyond 256²: 0.384 at step 2, 0.335 at 3, 0.332 at 4. */
+#define GMI_IMAGE_NODES 65536.0
+
 #define OUTLIER_WINDOW 2.0
 #define OUTLIER_MAX_K  2048 /* k² pair ratios are examined */
 
@@ -475,8 +481,8 @@ static gm_status geodesics_image(run *x, gm_error *err)
     for (size_t c = 0; c < x->k; c++)
         src[c] = (gm_geosource){-1, x->cons[c].x, x->cons[c].y};
     int64_t step = job->params.image_step;
-    if (step == 0) { /* automatic: about 256 × 256 measured nodes whatever the image size */
-        step = (int64_t)floor(sqrt((double)np / 65536.0) + 0.5);
+    if (step == 0) { /* automatic: about GMI_IMAGE_NODES measured nodes per image */
+        step = (int64_t)floor(sqrt((double)np / GMI_IMAGE_NODES) + 0.5);
         step = step < 1 ? 1 : step > 8 ? 8 : step;
     }
     x->r->info.image_step = step;
