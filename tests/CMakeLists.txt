@@ -4,6 +4,11 @@
 #   shared/test_*.c       label shared       (../shared/data; skip with 77 when absent)
 #   integration/test_*.c  label integration  (a real geomaskd, driven with libcurl)
 # A test may exit 77 to report "skipped".
+# Variables for looking at cases by hand (the tests' assertions assume them unset):
+#   GM_TEST_GEODESICS=heat|fmm, GM_TEST_IMAGE_STEP=N   test_truth runs with that parameter
+#   GM_TEST_DUMP_CONSTRAINTS=FILE                      test_pipeline_closed writes its
+#                                                      generated constraints for geomask run
+#   GMD_KEEP=1                                         integration tests keep their data dirs
 # Shared test code (synthetic ground-truth cases).
 file(GLOB GM_TEST_SUPPORT CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.c)
 add_library(gm_test_support STATIC ${GM_TEST_SUPPORT})

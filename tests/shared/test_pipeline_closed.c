@@ -38,7 +38,7 @@ static void run_closed(const char *rel, const double view[3], size_t k, int expe
     gm_constraint *c = gmt_auto_constraints(m, view, 512, k);
     gm_image *img = gmt_test_image(512, 512);
     CHECK(c && img);
-    const char *dump = getenv("GMT_DUMP_CONSTRAINTS"); /* to look at a case with geomask run */
+    const char *dump = getenv("GM_TEST_DUMP_CONSTRAINTS"); /* to look at a case with geomask run */
     FILE *f = dump && c ? fopen(dump, "w") : NULL;
     for (size_t i = 0; f && i < k; i++)
         fprintf(f, "%s{\"vertex\": %lld, \"pixel\": [%.3f, %.3f]}%s",
