@@ -20,6 +20,9 @@
  * surfaces or when the source reproduces the final distance of the crossed edge's other
  * end. Rejected or missing rays fall back to the standard two-vertex update (the point
  * source from both distances) and then to the edge a→far (a becomes a pseudo-source).
+ * No update may be shorter than the straight line from the source (below_chord): the
+ * window test is local, and a strip of triangles unfolded round a curved region can make a
+ * ray that no path follows.
  *
  * Obtuse triangles: a vertex e at an obtuse corner may be reached through the edge opposite
  * it before either end of that edge is accepted, so each walked triangle also unfolds the
@@ -64,6 +67,7 @@ typedef struct fmm_ws {
     heap_ent *heap;
     size_t size;
     long fallback;
+    double src[3]; /* the source point in space: no distance is shorter than the chord */
 } fmm_ws;
 
 typedef struct fmm_ctx {
@@ -314,6 +318,17 @@ static int trusted(const fmm_ctx *c, const fmm_ws *w, const double *pa, const do
     return err * err <= CONSISTENT_TOL * CONSISTENT_TOL * gmi_dot3(ab, ab);
 }
 
+/* d is shorter than the straight line from the source to p: no path on the surface is. An
+ * unfolded ray that passes vertices with angle defects can be (the unfolding of a strip of
+ * triangles around a curved region is not the strip), by 35 px at 512² on a bumped sheet. */
+static inline int below_chord(const fmm_ws *w, const double *p, double d)
+{
+    double x[3];
+    gmi_sub3(p, w->src, x);
+    double ch = sqrt(gmi_dot3(x, x));
+    return d < ch * (1.0 - 1e-9);
+}
+
 /*
  * Update c in triangle t = (a, b, c) from accepted a: through [a, b] from a's source s
  * (have_s). A valid ray is never longer than the edge a→c (d = off + |sv|); only when it
@@ -332,7 +347,7 @@ static void relax(const fmm_ctx *c, fmm_ws *w, int32_t t, int32_t a, int32_t b, 
     double sv[3];
     if (have_s) {
         double d = na->off + through_edge(pa, pb, pc, s, bnd_ab, sv);
-        if (d < GMI_INF && trusted(c, w, pa, s, na->off, win, pc, b)) {
+        if (d < GMI_INF && trusted(c, w, pa, s, na->off, win, pc, b) && !below_chord(w, pc, d)) {
             if (d < nc->d)
                 set_node(w, cv, d, na->off, sv, t, 1);
             return;
@@ -342,7 +357,7 @@ static void relax(const fmm_ctx *c, fmm_ws *w, int32_t t, int32_t a, int32_t b, 
         double o = na->off == nb->off ? na->off : 0.0;
         double d = o + two_point(pa, pb, pc, na->d - o, nb->d - o, sv);
         w->fallback++;
-        if (d < GMI_INF) {
+        if (d < GMI_INF && !below_chord(w, pc, d)) {
             if (d < nc->d)
                 set_node(w, cv, d, o, sv, t, 1);
             return;
@@ -401,7 +416,7 @@ static void relax_across(const fmm_ctx *c, fmm_ws *w, int32_t a, int32_t b, int3
         sb[i] = pa[i] + s[i] - pb[i];
     }
     double off = w->node[a].off, d = off + through_edge(pb, pc, pu, sb, 0, sv);
-    if (!(d < ne->d))
+    if (!(d < ne->d) || below_chord(w, pe, d))
         return;
     if (!trusted(c, w, pa, s, off, win, pu, b) && !trusted(c, w, pa, s, off, win, pu, cv))
         return;
@@ -683,6 +698,7 @@ static void seed(const fmm_ctx *c, fmm_ws *w, const gm_geosource *src)
     const gm_geosurface *s = c->s;
     static const double zero[3] = {0.0, 0.0, 0.0};
     if (s->kind == GMI_GEO_MESH) {
+        memcpy(w->src, c->xyz + 3 * (size_t)src->vertex, sizeof w->src);
         set_node(w, (int32_t)src->vertex, 0.0, 0.0, zero, -1, 1);
         return;
     }
@@ -707,6 +723,7 @@ static void seed(const fmm_ctx *c, fmm_ws *w, const gm_geosource *src)
     for (int k = 0; k < 3; k++)
         for (int d = 0; d < 3; d++)
             ps[d] += wt[k] * c->xyz[3 * v[k] + d];
+    memcpy(w->src, ps, sizeof w->src);
     int32_t t = (int32_t)(2 * (gp.j0 * (W - 1) + gp.i0) + half);
     int degenerate = c->p->flags[t] & GMI_TRI_DEGENERATE;
     for (int k = 0; k < 3; k++) {

@@ -158,5 +158,56 @@ static void test_corner_1024(void)
     run(1024, 1024, 0.0, corner, 2, GM_GEODESICS_HEAT, HEAT_MAX, "corner 1024");
 }
 
+/* A sheet with a bump of 41 px across it (Gaussian curvature everywhere), corner sources:
+ * no distance may be shorter than the straight line from the source. Fast marching's
+ * unfolded rays around curved regions were, by up to 19 px at 512² (15,298 nodes) before
+ * the chord bound of geodesics_fmm.c. The heat method is an approximation that rounds the
+ * distance near the source (0.09 px below the chord measured): held to 0.25 px. */
+static void test_bumped_sheet_chord(void)
+{
+    const int w = 512;
+    double *xyz = malloc(sizeof *xyz * 3 * (size_t)w * w);
+    for (int j = 0; j < w; j++)
+        for (int i = 0; i < w; i++) {
+            double *p = xyz + 3 * ((size_t)j * w + i);
+            p[0] = i;
+            p[1] = j;
+            p[2] = 0.08 * w * sin(3.0 * 3.14159265358979323846 * i / w) *
+                   cos(3.14159265358979323846 * j / w);
+        }
+    const gm_geosource src[2] = {{.x = 510.5, .y = 1.5}, {.x = 3.5, .y = 502.5}};
+    for (int method = 0; method < 2; method++) {
+        gm_geodesic_params p = {.method = method ? GM_GEODESICS_HEAT : GM_GEODESICS_FMM};
+        gm_geosurface *s = NULL;
+        gm_error err;
+        CHECK_OK(gm_geosurface_from_grid(w, w, xyz, &p, &s, &err), &err);
+        float *d = malloc(sizeof *d * 2 * (size_t)w * w);
+        CHECK_OK(gm_geodesics_compute(s, src, 2, d, GM_STAGE_GEODESICS_IMAGE, NULL, &err), &err);
+        for (int k = 0; k < 2; k++) {
+            /* the source nodes are pixel centres: the nodes themselves */
+            const double *ps = xyz + 3 * ((size_t)(src[k].y - 0.5) * w + (size_t)(src[k].x - 0.5));
+            long below = 0;
+            double worst = 0.0;
+            for (size_t v = 0; v < (size_t)w * w; v++) {
+                const double *q = xyz + 3 * v;
+                double ch = sqrt((q[0] - ps[0]) * (q[0] - ps[0]) + (q[1] - ps[1]) * (q[1] - ps[1]) +
+                                 (q[2] - ps[2]) * (q[2] - ps[2]));
+                double short_by = ch - (double)d[(size_t)k * w * w + v];
+                if (short_by > 1e-4 * ch + (method ? 0.25 : 1e-4)) {
+                    below++;
+                    worst = fmax(worst, short_by);
+                }
+            }
+            fprintf(stderr,
+                    "  bumped sheet %s source %d: %ld nodes below the chord, worst %.2f px\n",
+                    gm_geodesic_method_name(p.method), k, below, worst);
+            CHECK_EQ_INT(below, 0);
+        }
+        free(d);
+        gm_geosurface_free(s);
+    }
+    free(xyz);
+}
+
 GMT_MAIN(GMT_CASE(test_flat_512), GMT_CASE(test_cylinder_512), GMT_CASE(test_fractional_sources),
-         GMT_CASE(test_corner_1024))
+         GMT_CASE(test_corner_1024), GMT_CASE(test_bumped_sheet_chord))
