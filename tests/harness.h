@@ -204,6 +204,18 @@ static inline unsigned char *gmt_read_file(const char *path, size_t *size)
     return buf;
 }
 
+/* The file as text into buf (truncated to cap; empty when it cannot be read). */
+static inline void gmt_read_text(const char *path, char *buf, size_t cap)
+{
+    size_t n = 0;
+    unsigned char *d = gmt_read_file(path, &n);
+    buf[0] = 0;
+    if (d) {
+        snprintf(buf, cap, "%s", (const char *)d);
+        free(d);
+    }
+}
+
 /* A fresh temporary directory for the current process (created once). */
 static inline const char *gmt_tmpdir(void)
 {

@@ -23,17 +23,6 @@ typedef struct run_result {
     char err[4096];
 } run_result;
 
-static void slurp(const char *path, char *buf, size_t cap)
-{
-    size_t n = 0;
-    unsigned char *d = gmt_read_file(path, &n);
-    buf[0] = 0;
-    if (d) {
-        snprintf(buf, cap, "%s", (const char *)d);
-        free(d);
-    }
-}
-
 /* Run `geomask COMMAND ARGS` with stdout and stderr captured. */
 static void run_command(const char *command, const char *args, run_result *r)
 {
@@ -44,8 +33,8 @@ static void run_command(const char *command, const char *args, run_result *r)
              out_path, err_path);
     int status = system(cmd);
     r->exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    slurp(out_path, r->out, sizeof r->out);
-    slurp(err_path, r->err, sizeof r->err);
+    gmt_read_text(out_path, r->out, sizeof r->out);
+    gmt_read_text(err_path, r->err, sizeof r->err);
     r->json = json_loads(r->out, 0, NULL);
 }
 

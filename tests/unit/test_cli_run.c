@@ -18,17 +18,6 @@ typedef struct run_result {
     char err[8192];
 } run_result;
 
-static void slurp(const char *path, char *buf, size_t cap)
-{
-    size_t n = 0;
-    unsigned char *d = gmt_read_file(path, &n);
-    buf[0] = 0;
-    if (d) {
-        snprintf(buf, cap, "%s", (const char *)d);
-        free(d);
-    }
-}
-
 /* Run `geomask ARGS` (a printf format; quote paths in it) with stdout and stderr captured. */
 static void run(run_result *r, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 static void run(run_result *r, const char *fmt, ...)
@@ -44,8 +33,8 @@ static void run(run_result *r, const char *fmt, ...)
              err_path);
     int status = system(cmd);
     r->exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    slurp(out_path, r->out, sizeof r->out);
-    slurp(err_path, r->err, sizeof r->err);
+    gmt_read_text(out_path, r->out, sizeof r->out);
+    gmt_read_text(err_path, r->err, sizeof r->err);
 }
 
 /* tmpdir/name (one of four rotating buffers). */
