@@ -13,10 +13,11 @@
  *
  * Accuracy on the meshes: against fast marching on the same polyhedral surface after 1:4
  * midpoint subdivision (two rounds for igea, 16× the triangles; one for nefertiti), where
- * every new vertex is flat and the tracked sources unfold exactly, so the result approaches
- * the exact polyhedral distance of CGAL's reference (a Steiner-point graph agreed to 0.3 %
- * during development). Mean and max relative error over all vertices but each source's
- * 1-ring. On the deformed sheet, heat against fmm (no closed form).
+ * every new vertex is flat and the tracked sources unfold exactly. Not exact: round the
+ * original vertices of curved regions fast marching can still cut corners (a few px on a
+ * strongly bumped sheet), so the figures compare the methods rather than bound their error. Mean
+ * and max relative error over all vertices but each source's 1-ring. On the deformed sheet, heat
+ * against fmm (no closed form).
  */
 #include <math.h>
 #include <stdio.h>
@@ -28,115 +29,45 @@
 #include <geomask/geodesics.h>
 #include <geomask/mesh.h>
 
+#include "api_constraints.h"
 #include "geodesics_internal.h"
+#include "reference.h"
 #include "util.h"
 
 /* ------------------------------------------------------------------ inputs */
-
-static unsigned char *read_all(const char *path, size_t *size)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *b = malloc((size_t)n + 1);
-    if (b && fread(b, 1, (size_t)n, f) != (size_t)n) {
-        free(b);
-        b = NULL;
-    }
-    fclose(f);
-    if (b) {
-        b[n] = 0;
-        *size = (size_t)n;
-    }
-    return b;
-}
-
-/* A minimal OBJ reader (v and f records) for when gm_mesh_parse is not available. */
-static gm_mesh *obj_adhoc(const char *text)
-{
-    size_t nv = 0, cv = 1024, nf = 0, cf = 1024, ni = 0, ci = 4096;
-    double *pos = malloc(cv * 3 * sizeof *pos);
-    uint32_t *off = malloc((cf + 1) * sizeof *off), *idx = malloc(ci * sizeof *idx);
-    off[0] = 0;
-    for (const char *p = text; *p;) {
-        if (p[0] == 'v' && p[1] == ' ') {
-            if (nv == cv)
-                pos = realloc(pos, (cv *= 2) * 3 * sizeof *pos);
-            char *e;
-            pos[3 * nv] = strtod(p + 2, &e);
-            pos[3 * nv + 1] = strtod(e, &e);
-            pos[3 * nv + 2] = strtod(e, &e);
-            nv++;
-        } else if (p[0] == 'f' && p[1] == ' ') {
-            const char *q = p + 2;
-            for (;;) {
-                while (*q == ' ' || *q == '\t')
-                    q++;
-                if (*q == '\n' || *q == '\r' || !*q)
-                    break;
-                char *e;
-                long v = strtol(q, &e, 10);
-                if (e == q)
-                    break;
-                if (ni == ci)
-                    idx = realloc(idx, (ci *= 2) * sizeof *idx);
-                idx[ni++] = (uint32_t)(v < 0 ? (long)nv + v : v - 1);
-                q = e;
-                while (*q && *q != ' ' && *q != '\t' && *q != '\n' && *q != '\r')
-                    q++;
-            }
-            if (nf == cf)
-                off = realloc(off, ((cf *= 2) + 1) * sizeof *off);
-            off[++nf] = (uint32_t)ni;
-        }
-        while (*p && *p != '\n')
-            p++;
-        if (*p)
-            p++;
-    }
-    gm_mesh *m = NULL;
-    gm_error err;
-    if (gm_mesh_create(pos, nv, off, idx, nf, &m, &err) != GM_OK)
-        fprintf(stderr, "obj: %s\n", err.msg);
-    free(pos);
-    free(off);
-    free(idx);
-    return m;
-}
 
 static gm_mesh *load_mesh(const char *rel)
 {
     const char *path = bench_shared(rel);
     size_t size;
-    unsigned char *b = path ? read_all(path, &size) : NULL;
+    unsigned char *b = path ? bench_read_file(path, &size) : NULL;
     if (!b)
         return NULL;
     gm_mesh *m = NULL;
-    if (gm_mesh_parse(b, size, NULL, &m, NULL) != GM_OK)
-        m = obj_adhoc((const char *)b);
+    gm_error err;
+    if (gm_mesh_parse(b, size, NULL, &m, &err) != GM_OK)
+        fprintf(stderr, "%s: %s\n", rel, err.msg);
     free(b);
     return m;
 }
 
-/* The "vertex" numbers of a constraints file, in order (a tiny scan, not a JSON parser). */
+/* The vertices of a constraints file, in order (at most max). */
 static size_t constraint_vertices(const char *rel, int64_t *out, size_t max)
 {
     const char *path = bench_shared(rel);
     size_t size, k = 0;
-    unsigned char *b = path ? read_all(path, &size) : NULL;
-    if (!b)
-        return 0;
-    for (const char *p = (const char *)b; (p = strstr(p, "\"vertex\"")) && k < max;) {
-        p = strchr(p, ':');
-        if (!p)
-            break;
-        out[k++] = strtoll(p + 1, NULL, 10);
+    unsigned char *b = path ? bench_read_file(path, &size) : NULL;
+    gm_constraint *c = NULL;
+    gm_error err;
+    if (b && api_constraints_parse((const char *)b, size, &c, &k, &err) != GM_OK) {
+        fprintf(stderr, "%s: %s\n", rel, err.msg);
+        k = 0;
     }
+    for (size_t i = 0; i < k && i < max; i++)
+        out[i] = c[i].vertex;
+    free(c);
     free(b);
-    return k;
+    return k < max ? k : max;
 }
 
 /* A smooth deformed sheet in pixel units: two bumps across, one along. */
@@ -251,66 +182,6 @@ static int timed_run(const bench_case *c, gm_geodesic_method method, int threads
 
 /* ------------------------------------------------------------------ accuracy */
 
-/* `rounds` rounds of 1:4 midpoint subdivision of a triangle mesh; the first nv vertices
- * keep their indices. */
-static gm_mesh *subdivide(const gm_mesh *m, int rounds)
-{
-    size_t nv = gm_mesh_vertex_count(m), nt = gm_mesh_triangle_count(m);
-    double *pos = malloc(3 * nv * sizeof *pos);
-    memcpy(pos, gm_mesh_positions(m), 3 * nv * sizeof *pos);
-    uint32_t *tri = malloc(3 * nt * sizeof *tri);
-    memcpy(tri, gm_mesh_triangles(m), 3 * nt * sizeof *tri);
-    for (int round = 0; round < rounds; round++) {
-        /* midpoints keyed by edge in an open-addressing table */
-        size_t cap = 1;
-        while (cap < 4 * 3 * nt)
-            cap *= 2;
-        uint64_t *key = malloc(cap * sizeof *key);
-        uint32_t *val = malloc(cap * sizeof *val);
-        memset(key, 0xff, cap * sizeof *key);
-        size_t nv2 = nv;
-        pos = realloc(pos, 3 * (nv + 3 * nt) * sizeof *pos);
-        uint32_t *t2 = malloc(12 * nt * sizeof *t2);
-        for (size_t t = 0; t < nt; t++) {
-            uint32_t mid[3];
-            for (int e = 0; e < 3; e++) {
-                uint32_t a = tri[3 * t + e], b = tri[3 * t + (e + 1) % 3];
-                uint64_t kk = a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
-                size_t hsh = (size_t)((kk * 0x9E3779B97F4A7C15ULL) >> 20) & (cap - 1);
-                while (key[hsh] != UINT64_MAX && key[hsh] != kk)
-                    hsh = (hsh + 1) & (cap - 1);
-                if (key[hsh] != kk) {
-                    key[hsh] = kk;
-                    val[hsh] = (uint32_t)nv2;
-                    for (int d = 0; d < 3; d++)
-                        pos[3 * nv2 + d] = 0.5 * (pos[3 * a + d] + pos[3 * b + d]);
-                    nv2++;
-                }
-                mid[e] = val[hsh];
-            }
-            uint32_t a = tri[3 * t], b = tri[3 * t + 1], c = tri[3 * t + 2];
-            uint32_t q[12] = {a,      mid[0], mid[2], mid[0], b,      mid[1],
-                              mid[2], mid[1], c,      mid[0], mid[1], mid[2]};
-            memcpy(t2 + 12 * t, q, sizeof q);
-        }
-        free(key);
-        free(val);
-        free(tri);
-        tri = t2;
-        nv = nv2;
-        nt *= 4;
-    }
-    uint32_t *off = malloc((nt + 1) * sizeof *off);
-    for (size_t t = 0; t <= nt; t++)
-        off[t] = (uint32_t)(3 * t);
-    gm_mesh *out = NULL;
-    gm_mesh_create(pos, nv, off, tri, nt, &out, NULL);
-    free(pos);
-    free(tri);
-    free(off);
-    return out;
-}
-
 static void accuracy_mesh(const bench_case *c, int rounds, int threads)
 {
     gm_mesh *m = load_mesh(c->mesh);
@@ -325,7 +196,7 @@ static void accuracy_mesh(const bench_case *c, int rounds, int threads)
     for (size_t i = 0; i < k; i++)
         src[i] = (gm_geosource){.vertex = v[i]};
     double t0 = bench_now();
-    gm_mesh *fine = subdivide(m, rounds);
+    gm_mesh *fine = gmt_subdivide(m, rounds);
     gm_geodesic_params pf = {.method = GM_GEODESICS_FMM, .threads = threads};
     gm_geosurface *sf = NULL;
     size_t nf = gm_mesh_vertex_count(fine);

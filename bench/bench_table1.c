@@ -17,6 +17,7 @@
 #include <geomask/pipeline.h>
 
 #include "api_constraints.h"
+#include "reference.h"
 #include "util.h"
 
 typedef struct bcase {
@@ -58,57 +59,6 @@ static const bcase cases[] = {
      "1536 V / 65K px"},
 };
 
-static unsigned char *slurp(const char *path, size_t *n)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long len = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *b = malloc((size_t)len + 1);
-    if (b && fread(b, 1, (size_t)len, f) != (size_t)len) {
-        free(b);
-        b = NULL;
-    }
-    fclose(f);
-    if (b)
-        b[len] = 0;
-    *n = (size_t)len;
-    return b;
-}
-
-/* An in-memory field cache: what the daemon keeps on disk. */
-typedef struct mem_cache {
-    size_t n, cap, count;
-    int64_t *vertex;
-    float **field;
-} mem_cache;
-
-static int mc_load(void *user, const gm_geofield_header *key, float *field)
-{
-    mem_cache *m = user;
-    for (size_t i = 0; i < m->n; i++)
-        if (m->vertex[i] == key->source_vertex) {
-            memcpy(field, m->field[i], key->count * sizeof *field);
-            return 1;
-        }
-    return 0;
-}
-
-static void mc_store(void *user, const gm_geofield_header *key, const float *field)
-{
-    mem_cache *m = user;
-    if (m->n == m->cap) {
-        m->cap = m->cap ? 2 * m->cap : 32;
-        m->vertex = realloc(m->vertex, m->cap * sizeof *m->vertex);
-        m->field = realloc(m->field, m->cap * sizeof *m->field);
-    }
-    m->vertex[m->n] = key->source_vertex;
-    m->field[m->n] = malloc(key->count * sizeof *field);
-    memcpy(m->field[m->n++], field, key->count * sizeof *field);
-}
-
 static void print_row(const char *label, const gm_result_info *in)
 {
     const int st[5] = {GM_STAGE_DEFORM_INITIAL, GM_STAGE_GEODESICS_MESH, GM_STAGE_GEODESICS_IMAGE,
@@ -133,7 +83,7 @@ static int run_case(const bcase *c, const gm_params *base)
     }
     size_t n;
     gm_error e;
-    unsigned char *b = slurp(mp, &n);
+    unsigned char *b = bench_read_file(mp, &n);
     gm_mesh *mesh = NULL;
     gm_image *img = NULL;
     gm_constraint *con = NULL;
@@ -141,10 +91,10 @@ static int run_case(const bcase *c, const gm_params *base)
     double t0 = bench_now();
     int ok = b && gm_mesh_parse(b, n, NULL, &mesh, &e) == GM_OK;
     free(b);
-    b = slurp(ip, &n);
+    b = bench_read_file(ip, &n);
     ok = ok && b && gm_image_decode(b, n, NULL, &img, &e) == GM_OK;
     free(b);
-    b = slurp(cp, &n);
+    b = bench_read_file(cp, &n);
     ok = ok && b && api_constraints_parse((const char *)b, n, &con, &k, &e) == GM_OK;
     free(b);
     double load = bench_now() - t0;
@@ -165,9 +115,9 @@ static int run_case(const bcase *c, const gm_params *base)
     gp.threads = base->threads;
     gm_geosurface *gs = NULL;
     gm_grid *grid = NULL;
-    mem_cache mc;
+    gmt_mem_cache mc;
     memset(&mc, 0, sizeof mc);
-    gm_field_cache cache = {&mc, mc_load, mc_store};
+    gm_field_cache cache = gmt_mem_cache_hooks(&mc);
     ok = gm_geosurface_from_mesh(mesh, &gp, &gs, &e) == GM_OK &&
          gm_grid_create(gm_image_width(img), gm_image_height(img), &grid, NULL, &e) == GM_OK;
     gm_grid_free(grid); /* the first run analyses the grid itself, as a cold job would */
@@ -226,10 +176,7 @@ static int run_case(const bcase *c, const gm_params *base)
     gm_result_free(r);
     gm_grid_free(grid);
     gm_geosurface_free(gs);
-    for (size_t i = 0; i < mc.n; i++)
-        free(mc.field[i]);
-    free(mc.field);
-    free(mc.vertex);
+    gmt_mem_cache_free(&mc);
     gm_mesh_free(mesh);
     gm_image_free(img);
     free(con);

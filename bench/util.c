@@ -1,6 +1,7 @@
 #include "util.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
@@ -40,4 +41,24 @@ const char *bench_shared(const char *rel)
     char *p = buf[slot++ & 3];
     snprintf(p, sizeof buf[0], "%s/%s", GM_SHARED_DATA_DIR, rel);
     return access(p, R_OK) == 0 ? p : NULL;
+}
+
+unsigned char *bench_read_file(const char *path, size_t *size)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    unsigned char *b = NULL;
+    long n = fseek(f, 0, SEEK_END) == 0 ? ftell(f) : -1;
+    if (n >= 0 && fseek(f, 0, SEEK_SET) == 0 && (b = malloc((size_t)n + 1)) &&
+        fread(b, 1, (size_t)n, f) != (size_t)n) {
+        free(b);
+        b = NULL;
+    }
+    fclose(f);
+    if (b) {
+        b[n] = 0;
+        *size = (size_t)n;
+    }
+    return b;
 }

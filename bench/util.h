@@ -10,6 +10,8 @@ void bench_header(const char *name, int argc, char **argv);
 double bench_peak_rss_mib(void);
 /* Monotonic seconds. */
 double bench_now(void);
+/* The whole file, NUL-terminated (caller frees), or NULL. */
+unsigned char *bench_read_file(const char *path, size_t *size);
 /* Path under ../shared/data or NULL when absent. */
 const char *bench_shared(const char *rel);
 

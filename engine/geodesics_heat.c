@@ -191,35 +191,6 @@ static gm_status geometry(const gm_geosurface *s, gmi_heat_prep *hp, gm_error *e
     return GM_OK;
 }
 
-/* The pattern of Lc over the grid: column v holds rows v−W−1, v−W, v−1, v (those that
- * exist), sorted; the matrix starts with zero values. */
-static gm_status grid_pattern(const gm_geosurface *s, gmi_spmat **out, gm_error *err)
-{
-    int64_t W = s->w, H = s->h, n = W * H;
-    int64_t nnz = n + (W - 1) * H + W * (H - 1) + (W - 1) * (H - 1);
-    gm_status st = gmi_spmat_alloc(n, nnz, out, err);
-    if (st != GM_OK)
-        return st;
-    int64_t *cp, *ri;
-    double *x;
-    gmi_spmat_csc(*out, &cp, &ri, &x);
-    int64_t k = 0;
-    for (int64_t v = 0; v < n; v++) {
-        int64_t i = v % W, j = v / W;
-        cp[v] = k;
-        if (i > 0 && j > 0)
-            ri[k++] = v - W - 1;
-        if (j > 0)
-            ri[k++] = v - W;
-        if (i > 0)
-            ri[k++] = v - 1;
-        ri[k++] = v;
-    }
-    cp[n] = k;
-    memset(x, 0, (size_t)k * sizeof *x);
-    return GM_OK;
-}
-
 /* Lc as a CSC matrix whose every column has its diagonal entry. */
 static gm_status stiffness(const gm_geosurface *s, const gmi_heat_prep *hp, gmi_spmat **out,
                            gm_error *err)
@@ -228,7 +199,7 @@ static gm_status stiffness(const gm_geosurface *s, const gmi_heat_prep *hp, gmi_
     gm_status st;
     size_t nt = gmi_heat_tri_count(s, hp);
     if (s->kind == GMI_GEO_GRID) {
-        st = grid_pattern(s, out, err);
+        st = gmi_heat_grid_pattern(s->w, s->h, 0, out, err);
     } else {
         gmi_triplets tr;
         st = gmi_triplets_init(&tr, (int64_t)s->n, 6 * nt + s->n, err);

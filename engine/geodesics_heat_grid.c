@@ -150,12 +150,10 @@ static double cot_at(const double *p, const double *q, const double *r)
     return s > 0.0 ? gmi_dot3(e, f) / s : 0.0;
 }
 
-/* The 9-point pattern over a W × H grid: column v holds rows v−W−1, v−W, v−W+1, v−1, v
- * (those that exist), sorted, with zero values. */
-static gm_status pattern9(int64_t W, int64_t H, gmi_spmat **out, gm_error *err)
+gm_status gmi_heat_grid_pattern(int64_t W, int64_t H, int nine, gmi_spmat **out, gm_error *err)
 {
     int64_t n = W * H;
-    int64_t nnz = n + (W - 1) * H + W * (H - 1) + 2 * (W - 1) * (H - 1);
+    int64_t nnz = n + (W - 1) * H + W * (H - 1) + (nine ? 2 : 1) * (W - 1) * (H - 1);
     gm_status st = gmi_spmat_alloc(n, nnz, out, err);
     if (st != GM_OK)
         return st;
@@ -170,7 +168,7 @@ static gm_status pattern9(int64_t W, int64_t H, gmi_spmat **out, gm_error *err)
             ri[k++] = v - W - 1;
         if (j > 0)
             ri[k++] = v - W;
-        if (i + 1 < W && j > 0)
+        if (nine && i + 1 < W && j > 0)
             ri[k++] = v - W + 1;
         if (i > 0)
             ri[k++] = v - 1;
@@ -184,7 +182,7 @@ static gm_status pattern9(int64_t W, int64_t H, gmi_spmat **out, gm_error *err)
 gm_status gmi_heat_grid_operator(int64_t W, int64_t H, const double *xyz, double *mass,
                                  gmi_spmat **out, gm_error *err)
 {
-    gm_status st = pattern9(W, H, out, err);
+    gm_status st = gmi_heat_grid_pattern(W, H, 1, out, err);
     if (st != GM_OK)
         return st;
     int64_t *cp, *ri;

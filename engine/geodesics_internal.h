@@ -228,6 +228,10 @@ static inline int64_t gmi_csc_find(const int64_t *cp, const int64_t *ri, int64_t
 gm_status gmi_heat_grid_pad(const gm_geosurface *s, int64_t pad, double **xyz, gm_error *err);
 gm_status gmi_heat_grid_operator(int64_t w, int64_t h, const double *xyz, double *mass,
                                  gmi_spmat **out, gm_error *err);
+/* The CSC pattern (rows <= column; zero values) of a symmetric operator over a W × H grid:
+ * column v holds rows v−W−1, v−W, v−1, v (the grid's triangles, cells split along
+ * (i, j)–(i+1, j+1)), and with `nine` also v−W+1 (the heat step's 9-point stencil). */
+gm_status gmi_heat_grid_pattern(int64_t W, int64_t H, int nine, gmi_spmat **out, gm_error *err);
 
 /* Make the triangulation tv (nt triangles over n vertices, positions xyz) intrinsically
  * Delaunay by edge flips (geodesics_idt.c) when more than min_share of its interior edges

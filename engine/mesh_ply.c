@@ -387,39 +387,44 @@ static int64_t bits_to_int(uint64_t u, int type)
     }
 }
 
-/* Read one value. Returns 0, or 1 at the end of the data, 2 for a bad ascii token. */
-static int read_double(ply *y, int type, double *v)
+/* The next value's raw bits (binary) or token (ascii). Returns 0, or 1 at the end. */
+static int next_value(ply *y, int type, uint64_t *bits, const char **t, size_t *n)
 {
     if (y->format != F_ASCII) {
         int s = type_size[type];
         if (y->pend - y->p < s)
             return 1;
-        *v = bits_to_double(load(y->p, s, y->format == F_BE), type);
+        *bits = load(y->p, s, y->format == F_BE);
         y->p += s;
+        *t = NULL;
         return 0;
     }
+    return gmi_cursor_token(&y->c, 0, t, n) ? 0 : 1;
+}
+
+/* Read one value. Returns 0, or 1 at the end of the data, 2 for a bad ascii token. */
+static int read_double(ply *y, int type, double *v)
+{
+    uint64_t u;
     const char *t;
     size_t n;
-    if (!gmi_cursor_token(&y->c, 0, &t, &n))
+    if (next_value(y, type, &u, &t, &n))
         return 1;
-    return gmi_parse_double(t, n, v) ? 0 : 2;
+    if (!t)
+        *v = bits_to_double(u, type);
+    return t && !gmi_parse_double(t, n, v) ? 2 : 0;
 }
 
 static int read_int(ply *y, int type, int64_t *v)
 {
-    if (y->format != F_ASCII) {
-        int s = type_size[type];
-        if (y->pend - y->p < s)
-            return 1;
-        *v = bits_to_int(load(y->p, s, y->format == F_BE), type);
-        y->p += s;
-        return 0;
-    }
+    uint64_t u;
     const char *t;
     size_t n;
-    if (!gmi_cursor_token(&y->c, 0, &t, &n))
+    if (next_value(y, type, &u, &t, &n))
         return 1;
-    return gmi_parse_int(t, n, v) ? 0 : 2;
+    if (!t)
+        *v = bits_to_int(u, type);
+    return t && !gmi_parse_int(t, n, v) ? 2 : 0;
 }
 
 /* Skip `count` values of `type`. Returns 0 or 1 at the end of the data. */

@@ -3,71 +3,18 @@
  * data, with four of the constraint vertices of igea_33k-512x512-k26.json. The reference is
  * fast marching on the same polyhedral surface after two rounds of 1:4 midpoint
  * subdivision (16× the triangles): every new vertex is flat, so there the tracked sources
- * unfold exactly, and the result approaches the exact polyhedral distance (checked against
- * a Steiner-point graph during development). CGAL's heat method is at 1.44 % mean against
- * exact distances on this mesh (0.92 % with an intrinsic Delaunay triangulation).
+ * unfold exactly. It is not exact: round the original vertices of curved regions fast
+ * marching can still cut corners (a few px on a strongly bumped sheet, see
+ * test_geodesics_grid), so the bounds compare methods more than they measure error. CGAL's heat
+ * method is at 1.44 % mean against exact distances on this mesh (0.92 % with an intrinsic Delaunay
+ * triangulation).
  */
 #include <geomask/geodesics.h>
 #include <geomask/geomask.h>
 #include <geomask/mesh.h>
 
 #include "harness.h"
-
-/* Two rounds of 1:4 midpoint subdivision; the first vertices keep their indices. */
-static gm_mesh *subdivide(const gm_mesh *m)
-{
-    size_t nv = gm_mesh_vertex_count(m), nt = gm_mesh_triangle_count(m);
-    double *pos = malloc(3 * nv * sizeof *pos);
-    uint32_t *tri = malloc(3 * nt * sizeof *tri);
-    memcpy(pos, gm_mesh_positions(m), 3 * nv * sizeof *pos);
-    memcpy(tri, gm_mesh_triangles(m), 3 * nt * sizeof *tri);
-    for (int round = 0; round < 2; round++) {
-        size_t cap = 1;
-        while (cap < 4 * 3 * nt)
-            cap *= 2;
-        uint64_t *key = malloc(cap * sizeof *key);
-        uint32_t *val = malloc(cap * sizeof *val), *t2 = malloc(12 * nt * sizeof *t2);
-        memset(key, 0xff, cap * sizeof *key);
-        pos = realloc(pos, 3 * (nv + 3 * nt) * sizeof *pos);
-        for (size_t t = 0; t < nt; t++) {
-            uint32_t mid[3];
-            for (int e = 0; e < 3; e++) {
-                uint32_t a = tri[3 * t + e], b = tri[3 * t + (e + 1) % 3];
-                uint64_t k = a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
-                size_t h = (size_t)((k * 0x9E3779B97F4A7C15ULL) >> 20) & (cap - 1);
-                while (key[h] != UINT64_MAX && key[h] != k)
-                    h = (h + 1) & (cap - 1);
-                if (key[h] != k) {
-                    key[h] = k;
-                    val[h] = (uint32_t)nv;
-                    for (int d = 0; d < 3; d++)
-                        pos[3 * nv + d] = 0.5 * (pos[3 * a + d] + pos[3 * b + d]);
-                    nv++;
-                }
-                mid[e] = val[h];
-            }
-            uint32_t a = tri[3 * t], b = tri[3 * t + 1], c = tri[3 * t + 2];
-            uint32_t q[12] = {a,      mid[0], mid[2], mid[0], b,      mid[1],
-                              mid[2], mid[1], c,      mid[0], mid[1], mid[2]};
-            memcpy(t2 + 12 * t, q, sizeof q);
-        }
-        free(key);
-        free(val);
-        free(tri);
-        tri = t2;
-        nt *= 4;
-    }
-    uint32_t *off = malloc((nt + 1) * sizeof *off);
-    for (size_t t = 0; t <= nt; t++)
-        off[t] = (uint32_t)(3 * t);
-    gm_mesh *out = NULL;
-    gm_error err;
-    CHECK_OK(gm_mesh_create(pos, nv, off, tri, nt, &out, &err), &err);
-    free(pos);
-    free(tri);
-    free(off);
-    return out;
-}
+#include "reference.h"
 
 static float *distances(const gm_mesh *m, gm_geodesic_method method, const gm_geosource *src,
                         size_t k)
@@ -102,7 +49,8 @@ static void test_igea_against_subdivision(void)
     const gm_geosource src[4] = {
         {.vertex = 13259}, {.vertex = 32922}, {.vertex = 22002}, {.vertex = 9324}};
     size_t n = gm_mesh_vertex_count(m);
-    gm_mesh *fine = subdivide(m);
+    gm_mesh *fine = gmt_subdivide(m, 2);
+    CHECK(fine != NULL);
     size_t nf = gm_mesh_vertex_count(fine);
     float *ref = distances(fine, GM_GEODESICS_FMM, src, 4);
     /* exclude each source's 1-ring, as for the other figures */

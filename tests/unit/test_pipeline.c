@@ -7,6 +7,7 @@
 #include <geomask/pipeline.h>
 
 #include "harness.h"
+#include "reference.h"
 #include "synth.h"
 
 static gmt_synth small_case(int64_t size, size_t k, size_t points)
@@ -181,40 +182,12 @@ static void test_cancel_in_every_stage(void)
     gmt_synth_free(&c);
 }
 
-/* A cache that remembers fields in memory. */
-typedef struct mem_cache {
-    int64_t vertex[16];
-    float *field[16];
-    size_t n, count;
-} mem_cache;
-
-static int mc_load(void *user, const gm_geofield_header *key, float *field)
-{
-    mem_cache *m = user;
-    for (size_t i = 0; i < m->n; i++)
-        if (m->vertex[i] == key->source_vertex) {
-            memcpy(field, m->field[i], key->count * sizeof *field);
-            return 1;
-        }
-    return 0;
-}
-
-static void mc_store(void *user, const gm_geofield_header *key, const float *field)
-{
-    mem_cache *m = user;
-    if (m->n == 16)
-        return;
-    m->vertex[m->n] = key->source_vertex;
-    m->field[m->n] = malloc(key->count * sizeof *field);
-    memcpy(m->field[m->n++], field, key->count * sizeof *field);
-}
-
 static void test_field_cache_hits_when_one_constraint_moves(void)
 {
     gmt_synth c = small_case(48, 8, 300);
-    mem_cache mc;
+    gmt_mem_cache mc;
     memset(&mc, 0, sizeof mc);
-    gm_field_cache cache = {&mc, mc_load, mc_store};
+    gm_field_cache cache = gmt_mem_cache_hooks(&mc);
     gm_job j = job_of(&c);
     j.cache = &cache;
     gm_result *r1 = NULL, *r2 = NULL;
@@ -232,8 +205,7 @@ static void test_field_cache_hits_when_one_constraint_moves(void)
     }
     gm_result_free(r1);
     gm_result_free(r2);
-    for (size_t i = 0; i < mc.n; i++)
-        free(mc.field[i]);
+    gmt_mem_cache_free(&mc);
     gmt_synth_free(&c);
 }
 
