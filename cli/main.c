@@ -2,7 +2,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
+
+#include <geomask/system.h>
 
 #include "cli.h"
 
@@ -28,24 +29,9 @@ static void usage(FILE *f)
                "limit, 5 canceled\n");
 }
 
-/*
- * CHOLMOD asks libgomp for a team of 4 threads itself (on top of OpenBLAS's), which only
- * OMP_THREAD_LIMIT caps, and libgomp reads it once, when it is loaded, before main: so an
- * unset limit is set and the command executes itself again (measured on the 2-core
- * machines: the 512² factorization takes 0.7 s instead of 1.2–1.4 s).
- * GEOMASK_KEEP_OPENMP=1 opts out.
- */
-static void limit_openmp(char **argv)
-{
-    if (getenv("OMP_THREAD_LIMIT") || getenv("GEOMASK_KEEP_OPENMP"))
-        return;
-    if (setenv("OMP_THREAD_LIMIT", "1", 1) == 0)
-        execv("/proc/self/exe", argv); /* returns only on failure: run as we are */
-}
-
 int main(int argc, char **argv)
 {
-    limit_openmp(argv);
+    gm_system_limit_openmp(argv);
     if (argc < 2) {
         usage(stderr);
         return CLI_EXIT_USAGE;

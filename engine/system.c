@@ -6,6 +6,7 @@
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
@@ -50,4 +51,13 @@ void gm_system_info_get(gm_system_info *out)
         snprintf(out->blas, sizeof out->blas, "%s", have_gemm ? "not OpenBLAS" : "unknown");
         out->blas_threads = 1;
     }
+}
+
+void gm_system_limit_openmp(char **argv)
+{
+    const char *keep = getenv("GEOMASK_KEEP_OPENMP");
+    if (getenv("OMP_THREAD_LIMIT") || (keep && *keep && strcmp(keep, "0") != 0))
+        return;
+    if (setenv("OMP_THREAD_LIMIT", "1", 1) == 0)
+        execv("/proc/self/exe", argv); /* returns only on failure: run as we are */
 }

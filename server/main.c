@@ -277,25 +277,9 @@ static int run_mode(const mode *m, daemon_state *d)
     return 0;
 }
 
-/*
- * CHOLMOD asks libgomp for a team of 4 threads itself, which only OMP_THREAD_LIMIT caps, and
- * libgomp reads it once, when it is loaded, before main: so an unset limit is set and the
- * daemon executes itself again (measured on the 2-core machines: the 512² factorization
- * takes 0.7 s instead of 1.2–1.4 s). GEOMASK_KEEP_OPENMP opts out with a non-empty value
- * other than "0" (so GEOMASK_KEEP_OPENMP=0 reads as "no", as a reader would expect).
- */
-static void limit_openmp(char **argv)
-{
-    const char *keep = getenv("GEOMASK_KEEP_OPENMP");
-    if (getenv("OMP_THREAD_LIMIT") || (keep && *keep && strcmp(keep, "0") != 0))
-        return;
-    if (setenv("OMP_THREAD_LIMIT", "1", 1) == 0)
-        execv("/proc/self/exe", argv); /* returns only on failure: run as we are */
-}
-
 int main(int argc, char **argv)
 {
-    limit_openmp(argv);
+    gm_system_limit_openmp(argv);
     mode m;
     if (parse_mode(argc, argv, &m))
         return 2;

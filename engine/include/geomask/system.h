@@ -22,6 +22,16 @@ typedef struct gm_system_info {
 
 void gm_system_info_get(gm_system_info *out);
 
+/*
+ * For a program's main, before anything else: CHOLMOD asks libgomp for a team of 4 threads
+ * itself (on top of OpenBLAS's), which only OMP_THREAD_LIMIT caps, and libgomp reads it once,
+ * when it is loaded, before main. So when the limit is unset this sets it to 1 and executes
+ * the program again with argv (measured on the 2-core machines: the 512² factorization
+ * takes 0.7 s instead of 1.2–1.4 s). Returns (running as before) when the limit is already
+ * set, when GEOMASK_KEEP_OPENMP has a non-empty value other than "0", or when exec fails.
+ */
+void gm_system_limit_openmp(char **argv);
+
 /* The geomask version string, e.g. "0.1.0". */
 const char *gm_version(void);
 
