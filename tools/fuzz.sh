@@ -7,7 +7,8 @@
 #   tools/fuzz.sh 3600 mesh http      an hour each for two targets
 # The fuzz build keeps warnings as warnings (-DGM_WERROR=OFF): gcc is the build that gates them.
 # Environment: FUZZ_JOBS (parallel libFuzzer workers per target, default 1), FUZZ_BUILD
-# (build directory, default build-fuzz).
+# (build directory, default build-fuzz), FUZZ_RUNS (stop a target after this many executions
+# even if SECONDS have not passed: FUZZ_RUNS=10000000 tools/fuzz.sh 3600 mesh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-60}
@@ -16,6 +17,7 @@ targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(mesh image constraints job http)
 build=$(realpath -m "${FUZZ_BUILD:-build-fuzz}")
 jobs=${FUZZ_JOBS:-1}
+runs=${FUZZ_RUNS:-}
 
 tools/deps.sh
 mkdir -p "$build"
@@ -50,6 +52,7 @@ for t in "${targets[@]}"; do
   log="$build/fuzz_$t.log"
   par=()
   [ "$jobs" -gt 1 ] && par=(-jobs="$jobs" -workers="$jobs")
+  [ -n "$runs" ] && par+=(-runs="$runs")
   set +e
   # from the build directory: parallel jobs write their fuzz-N.log files there
   (cd "$build" && "$build/fuzz/fuzz_$t" "$corpus" "$(seed_of "$t")" -max_total_time="$secs" \
