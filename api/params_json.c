@@ -172,6 +172,14 @@ static gm_status apply(const char *key, const json_t *v, gm_params *p, long *i, 
         p->image_step = (int)json_integer_value(v);
         return GM_OK;
     }
+    if (!strcmp(key, "grid_step")) {
+        if (!json_is_integer(v) || json_integer_value(v) < 0 ||
+            json_integer_value(v) > GM_GRID_STEP_MAX)
+            return fail(err, GM_E_PARSE,
+                        "params.grid_step: expected an integer 0 (automatic) .. 16");
+        p->grid_step = (int)json_integer_value(v);
+        return GM_OK;
+    }
     if (!strcmp(key, "threads")) {
         if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > 256)
             return fail(err, GM_E_PARSE, "params.threads: expected an integer 0..256");
@@ -296,6 +304,7 @@ json_t *api_params_to_json(const gm_params *p)
         "folds", p->keep_folds ? "keep" : "drop", "model", gm_model_name(p->model), "uv_solve",
         gm_uv_solve_name(p->uv_solve), "weld", p->weld);
     if (o) {
+        json_object_set_new(o, "grid_step", json_integer(p->grid_step));
         json_object_set_new(o, "relief_amplitude", json_real(p->relief_amplitude));
         json_object_set_new(o, "relief_scale", json_real(p->relief_scale));
         json_object_set_new(o, "relief_subdivide", json_integer(p->relief_subdivide));

@@ -31,13 +31,15 @@ json_t *api_memory_json(const gm_result_info *in)
 
 static json_t *deform_json(const gm_deform_stats *d)
 {
-    return json_pack("{s:s, s:o, s:o, s:o, s:o, s:i, s:i, s:b, s:o, s:o}", "solver",
+    return json_pack("{s:s, s:o, s:o, s:o, s:o, s:i, s:i, s:b, s:o, s:o, s:i, s:o}", "solver",
                      gm_solver_name(d->solver), "setup_seconds", api_json_seconds(d->setup_seconds),
                      "assemble_seconds", api_json_seconds(d->assemble_seconds), "factor_seconds",
                      api_json_seconds(d->factor_seconds), "solve_seconds",
                      api_json_seconds(d->solve_seconds), "refinement_steps", d->refinement_steps,
                      "iterations", d->iterations, "warm_start", d->warm_start, "residual",
-                     api_json_number(d->residual), "anchor_rms", api_json_number(d->anchor_rms));
+                     api_json_number(d->residual), "anchor_rms", api_json_number(d->anchor_rms),
+                     "grid_step", d->grid_step, "upsample_seconds",
+                     api_json_seconds(d->upsample_seconds));
 }
 
 /* SPEC section 3 over one set of triangles (every textured one, or the matched region). */

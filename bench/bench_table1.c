@@ -433,11 +433,12 @@ static int run_case(const bcase *c, const gm_params *base, case_figures *fig)
         fig->iterations[0] = in->deform_initial.iterations;
         fig->iterations[1] = in->deform_final.iterations;
         snprintf(fig->model, sizeof fig->model, "%s", gm_model_name(in->model));
-        printf("  %-10s model %s, load %.3f s, solver %s (%d + %d iterations), per-size setup "
-               "%.3f s, "
+        printf("  %-10s model %s, load %.3f s, solver %s (%d + %d iterations, grid step %d + %d), "
+               "per-size setup %.3f s, "
                "coverage %.3f, flipped %.4f, residual %.2e, %zu mismatch pairs, peak RSS %.0f "
                "MiB, CPU %.2f s\n",
                "", fig->model, load, fig->solver, fig->iterations[0], fig->iterations[1],
+               in->deform_initial.grid_step, in->deform_final.grid_step,
                in->deform_initial.setup_seconds + in->deform_final.setup_seconds,
                in->metrics.coverage, in->metrics.uv_flipped, in->metrics.constraint_residual,
                in->n_pairs, fig->rss_mib, fig->cpu);

@@ -111,8 +111,8 @@ static int matching_option(cli_job *j, const char *a, int *i, int argc, char **a
     } else if (strcmp(a, "--omega") && strcmp(a, "--sigma") && strcmp(a, "--threshold") &&
                strcmp(a, "--heat-time") && strcmp(a, "--mismatch-ratio") &&
                strcmp(a, "--geodesics") && strcmp(a, "--preview") && strcmp(a, "--image-step") &&
-               strcmp(a, "--uv-fill") && strcmp(a, "--model") && strcmp(a, "--uv-solve") &&
-               strcmp(a, "--relief") && strcmp(a, "--relief-scale") &&
+               strcmp(a, "--grid-step") && strcmp(a, "--uv-fill") && strcmp(a, "--model") &&
+               strcmp(a, "--uv-solve") && strcmp(a, "--relief") && strcmp(a, "--relief-scale") &&
                strcmp(a, "--relief-subdivide")) {
         return 1;
     }
@@ -165,6 +165,10 @@ static int matching_option(cli_job *j, const char *a, int *i, int argc, char **a
         if (cli_parse_long(a, v, 0, 16, "(0 = automatic)", &n))
             return CLI_EXIT_USAGE;
         p->image_step = (int)n;
+    } else if (!strcmp(a, "--grid-step")) {
+        if (cli_parse_long(a, v, 0, GM_GRID_STEP_MAX, "(0 = automatic)", &n))
+            return CLI_EXIT_USAGE;
+        p->grid_step = (int)n;
     } else if (!strcmp(a, "--model")) {
         if (gm_model_parse(v, &p->model))
             return cli_usage_error(

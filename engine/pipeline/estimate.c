@@ -182,6 +182,32 @@ static double uv_solve_term(double v, double t)
     return v * (300.0 + 30.0 * log2_at_least(v, 2.0)) + 120.0 * t;
 }
 
+/* The lattice a deformation with `anchors` anchors runs on (pipeline.c's grid_step_of). */
+typedef struct lattice {
+    int step;
+    double w, h;
+    gm_solver solver;
+} lattice;
+
+static lattice lattice_of(const gm_params *p, int64_t width, int64_t height, double anchors)
+{
+    lattice l = {1, 0, 0, GM_SOLVER_AUTO};
+    if (width >= 3 && height >= 3)
+        l.step = p->grid_step > 0 ? gm_grid_step_clamp(width, height, p->grid_step)
+                                  : gm_grid_auto_step(width, height, (size_t)anchors);
+    l.w = (double)(width > 0 ? gm_grid_step_extent(width, l.step) : 0);
+    l.h = (double)(height > 0 ? gm_grid_step_extent(height, l.step) : 0);
+    l.solver = solver_of(p, l.w * l.h);
+    return l;
+}
+
+/* A stepped solve's own arrays: the coarse surface, the interpolation's rows (ch × W), the
+ * anchors mapped onto the lattice. */
+static double stepped_extra(const lattice *l, double w, double anchors)
+{
+    return l->step > 1 ? 24.0 * l->w * l->h + 24.0 * l->h * w + 48.0 * anchors : 0.0;
+}
+
 static int64_t bytes(double x)
 {
     double b = x * (1.0 + MARGIN_FRACTION) + (double)MARGIN_BYTES;
@@ -205,17 +231,26 @@ void gm_estimate_memory(const gm_mesh *mesh, int64_t width, int64_t height, size
     /* per-vertex arrays of the run: distance fields, matched pixels, uv, candidates,
      * adjacency; per corner: the summary's and the adjacency's edge lists */
     double carried = 4.0 * kk * v + 64.0 * v + 16.0 * c;
-    double w = (double)(width > 0 ? width : 0), h = (double)(height > 0 ? height : 0);
-    /* a direct deformation's figure includes the grid analysis it makes; a multigrid one's
-     * leaves out the hierarchy the grid keeps */
-    gm_solver solver = solver_of(params, n);
-    double hier = solver == GM_SOLVER_DIRECT ? 0.0 : grid_kept(solver, w, h);
-    double surfaces = 24.0 * n, kept = grid_kept(solver, w, h) + surfaces;
+    double w = (double)(width > 0 ? width : 0);
+    /* Each deformation runs on its lattice (grid.h, "Grid steps"): the initial one's step for
+     * k anchors, the final one's for at most k + V (more anchors, a finer lattice: the bound).
+     * A stepped solve also holds its coarse surface and the interpolation's rows (24 bytes
+     * per node each) and the mapped anchors. A direct deformation's figure includes the grid
+     * analysis it makes; a multigrid one's leaves out the hierarchy the grid keeps. */
+    lattice li = lattice_of(params, width, height, kk),
+            lf = lattice_of(params, width, height, kk + v);
+    double surfaces = 24.0 * n;
+    double kept_i = grid_kept(li.solver, li.w, li.h);
+    double kept_f = lf.step == li.step ? 0.0 : grid_kept(lf.solver, lf.w, lf.h);
+    double hier_i = li.solver == GM_SOLVER_DIRECT ? 0.0 : kept_i;
+    double hier_f = lf.solver == GM_SOLVER_DIRECT ? 0.0 : kept_f;
+    double extra_i = stepped_extra(&li, w, kk), extra_f = stepped_extra(&lf, w, kk + v);
+    double kept = kept_i + surfaces;
     double mstate = mesh_state(params, v, t);
     double st[GM_STAGE_COUNT] = {0};
+    double deform_i = deform_term(params, li.w, li.h, kk) + hier_i + extra_i;
     st[GM_STAGE_LOAD] = 64.0 * v + 16.0 * c;
-    st[GM_STAGE_DEFORM_INITIAL] =
-        deform_term(params, w, h, kk) + hier + surfaces + 64.0 * v + 16.0 * c;
+    st[GM_STAGE_DEFORM_INITIAL] = deform_i + surfaces + 64.0 * v + 16.0 * c;
     st[GM_STAGE_GEODESICS_MESH] = kept + carried + mstate + 4.0 * kk * v;
     /* this stage's figure also covers what runs between geodesics_mesh and it: the initial
      * surface solved again without dropped outliers, and the model choice (the camera's
@@ -223,16 +258,17 @@ void gm_estimate_memory(const gm_mesh *mesh, int64_t width, int64_t height, size
     double before = kept + carried + mstate;
     st[GM_STAGE_GEODESICS_IMAGE] =
         fmax(before + 4.0 * kk * n + image_state(params, image_nodes(params, n), kk),
-             fmax(deform_term(params, w, h, kk) + hier + surfaces + carried + mstate,
-                  before + 64.0 * v + 16.0 * t));
+             fmax(deform_i + surfaces + carried + mstate, before + 64.0 * v + 16.0 * t));
     /* the fields transposed per pixel, the search hierarchy's boxes (2k floats per node of
      * ~N/8), one pattern byte per pixel, the k × k ratios; then (the image fields freed)
      * the uv solve over the matches */
     st[GM_STAGE_MATCHING] =
         fmax(before + 8.0 * kk * n + kk * n + n + 16.0 * kk * kk + 40.0 * v,
              params->uv_solve == GM_UV_SOLVE_ARAP ? before + 32.0 * v + uv_solve_term(v, t) : 0.0);
-    st[GM_STAGE_DEFORM_FINAL] = deform_term(params, w, h, kk + v) + hier + 2.0 * surfaces +
-                                carried + mstate + 48.0 * (kk + v) + 16.0 * kk * kk;
+    st[GM_STAGE_DEFORM_FINAL] = deform_term(params, lf.w, lf.h, kk + v) + hier_f + extra_f +
+                                kept_i + 2.0 * surfaces + carried + mstate + 48.0 * (kk + v) +
+                                16.0 * kk * kk;
+    kept += kept_f;
     /* the harmonic fill solves a Laplacian over the mesh (CHOLMOD, V·log V) */
     st[GM_STAGE_UV] = kept + surfaces + carried + mstate + 400.0 * v + 40.0 * c;
     /* the result's arrays; the writers stream through the sinks (a PNG row at a time) */

@@ -56,7 +56,7 @@ static int same_geodesics(const gm_geodesic_params *a, const gm_geodesic_params 
 /* A field added to gm_params must be sorted here: read by a stage before the final
  * deformation (compared below) or not (omega, sigma, outputs, threads, relief_*: written
  * after every stage). 64-bit layout. */
-_Static_assert(sizeof(void *) != 8 || sizeof(gm_params) == 136,
+_Static_assert(sizeof(void *) != 8 || sizeof(gm_params) == 144,
                "gm_params changed: decide whether same_params compares the new field");
 
 /* Every parameter a stage before the final deformation reads. */
@@ -67,8 +67,9 @@ static int same_params(const gm_params *a, const gm_params *b)
            a->mismatch_ratio[1] == b->mismatch_ratio[1] &&
            same_geodesics(&a->geodesics, &b->geodesics) && a->subpixel == b->subpixel &&
            a->uv_fill == b->uv_fill && a->image_step == b->image_step &&
-           a->keep_folds == b->keep_folds && a->keep_outliers == b->keep_outliers &&
-           a->model == b->model && a->uv_solve == b->uv_solve && a->weld == b->weld;
+           a->grid_step == b->grid_step && a->keep_folds == b->keep_folds &&
+           a->keep_outliers == b->keep_outliers && a->model == b->model &&
+           a->uv_solve == b->uv_solve && a->weld == b->weld;
 }
 
 static int same_constraints(const gm_constraint *a, const gm_constraint *b, size_t k)

@@ -21,6 +21,7 @@ void gm_params_init(gm_params *p)
     p->uv_fill = GM_UV_FILL_HARMONIC;
     p->outputs = GM_OUTPUT_ALL;
     p->image_step = 0;
+    p->grid_step = 0;
     p->model = GM_MODEL_AUTO;
     p->uv_solve = GM_UV_SOLVE_ARAP;
     p->relief_amplitude = 0;
@@ -62,6 +63,9 @@ gm_status gm_params_check(const gm_params *p, gm_error *err)
     if (p->image_step < 0 || p->image_step > 16)
         return gmi_error(err, GM_E_INVALID_ARG, "image_step must be 0 (automatic) .. 16, got %d",
                          p->image_step);
+    if (p->grid_step < 0 || p->grid_step > GM_GRID_STEP_MAX)
+        return gmi_error(err, GM_E_INVALID_ARG, "grid_step must be 0 (automatic) .. %d, got %d",
+                         GM_GRID_STEP_MAX, p->grid_step);
     if (p->threads < 0 || p->threads > 256)
         return gmi_error(err, GM_E_INVALID_ARG, "threads must be 0..256");
     if (p->model != GM_MODEL_AUTO && p->model != GM_MODEL_GEODESIC &&

@@ -29,19 +29,59 @@ gm_status gmi_stage_end(gmi_run *x, gm_stage s, gmi_ticker *tk, double t0)
     return gmi_tick_force(tk, 1.0);
 }
 
-/* One deformation onto anchors; `start` (NULL: none) is a surface to start from (a kept
- * result's, or this run's before a re-solve), which multigrid converges from in fewer
- * iterations (the direct solver ignores it). */
+/* The lattice step of a deformation with n anchors (params.grid_step; 0: automatic). */
+static int grid_step_of(const gmi_run *x, size_t n)
+{
+    int s = x->job->params.grid_step;
+    return s > 0 ? gm_grid_step_clamp(x->w, x->h, s) : gm_grid_auto_step(x->w, x->h, n);
+}
+
+/* The run's coarse lattice for `step`, made on first use (its solvers' state is built by
+ * the first deformation on it, as on the full grid; a few milliseconds at 257²). */
+static gm_status step_grid(gmi_run *x, int step, const gm_grid **out, gm_error *err)
+{
+    int slot = GMI_STEP_GRIDS - 1;
+    for (int i = 0; i < GMI_STEP_GRIDS; i++) {
+        if (x->step_grid[i] && x->step_of[i] == step) {
+            *out = x->step_grid[i];
+            return GM_OK;
+        }
+        if (!x->step_grid[i] && slot == GMI_STEP_GRIDS - 1)
+            slot = i;
+    }
+    gm_grid_free(x->step_grid[slot]);
+    x->step_grid[slot] = NULL;
+    gm_grid_stats gs;
+    gm_status st = gm_grid_create(gm_grid_step_extent(x->w, step), gm_grid_step_extent(x->h, step),
+                                  &x->step_grid[slot], &gs, err);
+    x->step_of[slot] = step;
+    *out = x->step_grid[slot];
+    return st;
+}
+
+/* One deformation onto anchors, xyz the W × H surface; `start` (NULL: none) is a surface
+ * to start from (a kept result's, or this run's before a re-solve), which multigrid
+ * converges from in fewer iterations (the direct solver ignores it). With a grid step above
+ * 1 the solve runs on the coarse lattice (grid.h, "Grid steps") and is interpolated. */
 static gm_status deform(gmi_run *x, gm_stage s, const gm_grid_anchor *a, size_t n,
                         const double *start, double *xyz, gm_deform_stats *stats, gm_error *err)
 {
-    gm_deform *d = NULL;
     gm_deform_options o;
     gm_deform_options_init(&o);
     o.smoothness = x->job->params.smoothness;
     o.solver = x->job->params.solver;
     o.threads = x->job->params.threads;
-    gm_status st = gm_deform_create_ex(x->grid, &o, a, n, s, x->progress, &d, err);
+    const int step = grid_step_of(x, n);
+    gm_status st;
+    if (step > 1) {
+        const gm_grid *g = NULL;
+        if ((st = step_grid(x, step, &g, err)) != GM_OK)
+            return st;
+        return gm_deform_stepped(g, x->w, x->h, step, &o, a, n, s, x->progress, start, xyz, stats,
+                                 err);
+    }
+    gm_deform *d = NULL;
+    st = gm_deform_create_ex(x->grid, &o, a, n, s, x->progress, &d, err);
     if (st == GM_OK && start) {
         if (start != xyz)
             memcpy(xyz, start, (size_t)(x->w * x->h) * 3 * sizeof *xyz);
@@ -50,6 +90,8 @@ static gm_status deform(gmi_run *x, gm_stage s, const gm_grid_anchor *a, size_t 
         st = gm_deform_solve(d, xyz, stats, x->progress, err);
     }
     gm_deform_free(d);
+    stats->grid_step = 1;
+    stats->upsample_seconds = 0;
     return st;
 }
 
@@ -373,6 +415,8 @@ static gm_status run_stages(const gm_job *job, const gm_progress *progress, gm_r
     gmi_free(x.origin);
     gm_geosurface_free(x.own_mesh_surface);
     gm_grid_free(x.own_grid);
+    for (int i = 0; i < GMI_STEP_GRIDS; i++)
+        gm_grid_free(x.step_grid[i]);
     if (st != GM_OK)
         return st;
     info->total_seconds = gmi_now() - t_start + job->load_seconds;

@@ -62,12 +62,17 @@ struct gm_result {
 };
 
 /* One run of gm_pipeline_run: the job, what the stages made so far. */
+/* Coarse lattices a run keeps (the initial and final deformations may differ in step). */
+#define GMI_STEP_GRIDS 4
+
 typedef struct gmi_run {
     const gm_job *job;
     const gm_progress *progress;
     gm_result *r;
     const gm_grid *grid;
     gm_grid *own_grid;
+    gm_grid *step_grid[GMI_STEP_GRIDS]; /* coarse lattices made for stepped deformations */
+    int step_of[GMI_STEP_GRIDS];
     gm_geosurface *mesh_surface, *own_mesh_surface;
     float *fm, *fs;
     size_t nv;

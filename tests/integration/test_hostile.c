@@ -124,7 +124,8 @@ static void test_ranges_at_entry(void)
     static const char *const params[][2] = {{"{\"threshold\": 1e308}", "/params/threshold"},
                                             {"{\"omega\": 1e308}", "/params/omega"},
                                             {"{\"sigma\": 1e308}", "/params/sigma"},
-                                            {"{\"heat_time\": 1e300}", "/params/heat_time"}};
+                                            {"{\"heat_time\": 1e300}", "/params/heat_time"},
+                                            {"{\"grid_step\": 17}", "/params/grid_step"}};
     for (size_t i = 0; i < sizeof params / sizeof params[0]; i++) {
         char *body = gmd_job_body(&c, -1, 0, params[i][0]);
         gmd_resp r;

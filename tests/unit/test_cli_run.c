@@ -202,6 +202,8 @@ static void test_numbers_refused_not_clamped(void)
     } cases[] = {
         {"run", "--image-step", "5000"},
         {"run", "--image-step", "17"},
+        {"run", "--grid-step", "17"},
+        {"run", "--grid-step", "-1"},
         {"run", "--threads", "300"},
         {"run", "--threads", "-1"},
         {"run", "--omega", "0"},

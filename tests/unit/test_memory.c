@@ -114,13 +114,16 @@ static void test_estimate_grows_with_the_job(void)
     CHECK(gmt_synth_make(&sp, &c) == 0);
     gm_params p;
     gm_params_init(&p);
-    gm_memory_estimate a, b, big, direct, heat;
+    gm_memory_estimate a, b, big, direct, heat, stepped;
     gm_estimate_memory(c.mesh, 256, 256, 5, &p, &a);
     gm_estimate_memory(c.mesh, 256, 256, 200, &p, &b);
+    gm_estimate_memory(c.mesh, 10000, 10000, 5, &p, &stepped); /* automatic grid step: 16 */
+    p.grid_step = 1;                                           /* every node */
     gm_estimate_memory(c.mesh, 10000, 10000, 5, &p, &big);
     p.solver = GM_SOLVER_DIRECT;
     gm_estimate_memory(c.mesh, 10000, 10000, 5, &p, &direct);
     p.solver = GM_SOLVER_AUTO;
+    p.grid_step = 0;
     p.geodesics.method = GM_GEODESICS_HEAT;
     gm_estimate_memory(c.mesh, 256, 256, 5, &p, &heat);
     CHECK(b.run > a.run && heat.run > a.run);
@@ -130,6 +133,13 @@ static void test_estimate_grows_with_the_job(void)
     CHECK_MSG(big.total > ((int64_t)16 << 30) && big.total < direct.total / 4,
               "10000^2 multigrid: %lld", (long long)big.total);
     CHECK(big.peak_stage == GM_STAGE_DEFORM_INITIAL || big.peak_stage == GM_STAGE_DEFORM_FINAL);
+    /* on the automatic lattice (626², step 16) the deformations shrink to megabytes and the
+     * per-pixel image fields of the matching lead: still gigabytes, refused on a small
+     * budget, but no longer the solver's */
+    CHECK_MSG(stepped.total < big.total / 2 && stepped.total > ((int64_t)2 << 30),
+              "10000^2 stepped: %lld", (long long)stepped.total);
+    CHECK(stepped.peak_stage != GM_STAGE_DEFORM_INITIAL &&
+          stepped.peak_stage != GM_STAGE_DEFORM_FINAL);
     gmt_synth_free(&c);
 }
 

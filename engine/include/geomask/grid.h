@@ -132,6 +132,8 @@ typedef struct gm_deform_stats {
     int warm_start;          /* multigrid: started from a given surface */
     double residual;   /* ‖b − A·P‖ / ‖b‖ of the normal equations, max over x, y, z */
     double anchor_rms; /* RMS distance of the anchored points to their targets */
+    int grid_step;     /* the pipeline's grid step (1: every node; see "Grid steps") */
+    double upsample_seconds; /* interpolating the stepped solve to every node */
 } gm_deform_stats;
 
 /*
@@ -180,6 +182,43 @@ gm_status gm_deform_remove_anchor(gm_deform *d, size_t index, gm_error *err);
 size_t gm_deform_anchor_count(const gm_deform *d);
 /* Statistics of the last create/update/solve. */
 const gm_deform_stats *gm_deform_last_stats(const gm_deform *d);
+
+/*
+ * Grid steps (grid_step.c): a deformation solved on every step-th node and interpolated.
+ * The coarse lattice has gm_grid_step_extent(W, step) × gm_grid_step_extent(H, step)
+ * nodes, coarse node (I, J) on fine node (I·step, J·step); its anchors are the fine ones
+ * with positions mapped onto it and row weights × step, which keeps the fine energy's
+ * minimizer (both smoothness operators are second differences). gm_grid_upsample fills
+ * the W × H surface by Catmull–Rom interpolation (through the coarse nodes, C¹).
+ */
+#define GM_GRID_STEP_MAX 16
+/* The automatic step keeps at least this many nodes, and 4 per anchor. */
+#define GM_GRID_STEP_MIN_NODES 65536
+
+/* Nodes along an axis of n fine nodes at this step (n when step <= 1). */
+int64_t gm_grid_step_extent(int64_t n, int step);
+/* The automatic step for a w × h grid and this many anchors: the largest (<= 16) that
+ * keeps max(GM_GRID_STEP_MIN_NODES, 4·anchors) nodes; 1 on small grids. */
+int gm_grid_auto_step(int64_t w, int64_t h, size_t anchors);
+/* The step lowered until the coarse lattice has at least 3 nodes a side; at least 1. */
+int gm_grid_step_clamp(int64_t w, int64_t h, int step);
+/* out[i]: anchor i on the coarse lattice (out may not alias a). */
+void gm_grid_step_anchors(const gm_grid_anchor *a, size_t n, int step, gm_grid_anchor *out);
+/* A W × H surface (3 doubles per node) read at the coarse nodes (those beyond the image
+ * take the nearest edge node): a warm start for the coarse solve. */
+void gm_grid_step_sample(const double *fine, int64_t w, int64_t h, int step, double *coarse);
+/* The W × H surface interpolated from the coarse one. GM_E_NOMEM. */
+gm_status gm_grid_step_upsample(const double *coarse, int64_t w, int64_t h, int step, double *fine,
+                                gm_error *err);
+/* A deformation of the w × h grid onto `anchors` solved on `coarse` (the lattice of that
+ * grid at `step`, e.g. from gm_grid_create(gm_grid_step_extent(w, step), ...)) and
+ * interpolated into xyz (w·h nodes, 3 doubles each). `start` (NULL: none) is a w × h
+ * surface to start from (multigrid; read at the coarse nodes). Errors as gm_deform_create_ex
+ * and gm_deform_solve; GM_E_INVALID_ARG when `coarse` does not fit w, h and step. */
+gm_status gm_deform_stepped(const gm_grid *coarse, int64_t w, int64_t h, int step,
+                            const gm_deform_options *opt, const gm_grid_anchor *anchors, size_t n,
+                            gm_stage stage, const gm_progress *progress, const double *start,
+                            double *xyz, gm_deform_stats *stats, gm_error *err);
 
 #ifdef __cplusplus
 }

@@ -83,6 +83,10 @@ typedef struct gm_params {
                                      interpolated (1 = every node); 0 = automatic, about
                                      256 × 256 measured nodes (512² → 2, 1024² → 4); the
                                      uv error moved by < 0.1 px up to step 4 (test_truth) */
+    int grid_step;                /* [0] both deformations solved on every n-th grid node and
+                                     interpolated (grid.h, "Grid steps"; 1 = every node);
+                                     0 = automatic: gm_grid_auto_step of the size and the
+                                     anchors (512² → 2, 10 MP → 12; grids up to 256² → 1) */
     int keep_folds;               /* [0] 0: unmatch vertices lying mostly in uv-flipped
                                      triangles (a far side matched mirror-wise; beyond the
                                      SPEC, see match_folds.c); 1: keep every match */
