@@ -119,6 +119,17 @@ int gmi_canceled(const gm_progress *progress);
 /* Monotonic seconds. */
 double gmi_now(void);
 
+/* ---- geometry ---- */
+/* Triangle (a, b, c) in its own plane: a at the origin, b at (l1, 0), c at (x2, y2), y2 > 0.
+ * Returns 0 (f untouched) when a = b or when y2² ≤ min_rel·|c − a|² (c on the line ab to
+ * within that relative squared sine: the uv solve skips below 1e-20, the metrics measure
+ * down to 1e-24). */
+typedef struct gmi_frame {
+    double l1, x2, y2;
+} gmi_frame;
+int gmi_triangle_frame(const double *a, const double *b, const double *c, double min_rel,
+                       gmi_frame *f);
+
 /* ---- misc ---- */
 /* INFINITY and NAN are float constants; these avoid -Wdouble-promotion noise. */
 #define GMI_INF       ((double)INFINITY)

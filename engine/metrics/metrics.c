@@ -69,17 +69,10 @@ static int triangle_map(const double *a, const double *b, const double *c, const
                         const double *ub, const double *uc, double *ratio, double *area3,
                         double *area_uv)
 {
-    double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-    double e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-    double l1 = sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
-    if (!(l1 > 0))
+    gmi_frame f;
+    if (!gmi_triangle_frame(a, b, c, 1e-24, &f))
         return 0;
-    double x2 = (e2[0] * e1[0] + e2[1] * e1[1] + e2[2] * e1[2]) / l1;
-    double n2 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2];
-    double y2sq = n2 - x2 * x2;
-    if (!(y2sq > 1e-24 * n2))
-        return 0;
-    double y2 = sqrt(y2sq);
+    const double l1 = f.l1, x2 = f.x2, y2 = f.y2;
     /* X = [l1 x2; 0 y2] in the triangle's frame, U = [du1 du2; dv1 dv2]; J = U X⁻¹ */
     double du1 = ub[0] - ua[0], dv1 = ub[1] - ua[1], du2 = uc[0] - ua[0], dv2 = uc[1] - ua[1];
     double j11 = du1 / l1, j21 = dv1 / l1;

@@ -48,18 +48,10 @@ typedef struct tri_op {
 /* The gradient operator of a triangle in its own orthonormal frame; 0 when degenerate. */
 static int triangle_op(const double *pos, const uint32_t *c, tri_op *op)
 {
-    const double *a = pos + 3 * c[0], *b = pos + 3 * c[1], *d = pos + 3 * c[2];
-    double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-    double e2[3] = {d[0] - a[0], d[1] - a[1], d[2] - a[2]};
-    double l1 = sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
-    if (!(l1 > 0))
+    gmi_frame f;
+    if (!gmi_triangle_frame(pos + 3 * c[0], pos + 3 * c[1], pos + 3 * c[2], 1e-20, &f))
         return 0;
-    double x2 = (e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2]) / l1;
-    double n2 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2];
-    double y2sq = n2 - x2 * x2;
-    if (!(y2sq > 1e-20 * n2))
-        return 0;
-    double y2 = sqrt(y2sq);
+    const double l1 = f.l1, x2 = f.x2, y2 = f.y2;
     /* J = [u1 − u0, u2 − u0] · inv([l1 x2; 0 y2]) */
     double i11 = 1 / l1, i12 = -x2 / (l1 * y2), i22 = 1 / y2;
     memcpy(op->v, c, sizeof op->v);

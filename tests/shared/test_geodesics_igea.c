@@ -19,13 +19,9 @@
 static float *distances(const gm_mesh *m, gm_geodesic_method method, const gm_geosource *src,
                         size_t k)
 {
-    gm_geodesic_params p = {.method = method};
-    gm_geosurface *s = NULL;
     gm_error err;
-    float *d = malloc(k * gm_mesh_vertex_count(m) * sizeof *d);
-    CHECK_OK(gm_geosurface_from_mesh(m, &p, &s, &err), &err);
-    CHECK_OK(gm_geodesics_compute(s, src, k, d, GM_STAGE_GEODESICS_MESH, NULL, &err), &err);
-    gm_geosurface_free(s);
+    float *d = gmt_mesh_distances(m, method, src, k, &err);
+    CHECK_MSG(d != NULL, "distances: %s", err.msg);
     return d;
 }
 

@@ -119,3 +119,18 @@ void gmt_mem_cache_free(gmt_mem_cache *mc)
     free(mc->vertex);
     memset(mc, 0, sizeof *mc);
 }
+
+float *gmt_mesh_distances(const gm_mesh *m, gm_geodesic_method method, const gm_geosource *src,
+                          size_t k, gm_error *err)
+{
+    gm_geodesic_params p = {.method = method};
+    gm_geosurface *s = NULL;
+    float *d = malloc(k * gm_mesh_vertex_count(m) * sizeof *d);
+    if (!d || gm_geosurface_from_mesh(m, &p, &s, err) != GM_OK ||
+        gm_geodesics_compute(s, src, k, d, GM_STAGE_GEODESICS_MESH, NULL, err) != GM_OK) {
+        free(d);
+        d = NULL;
+    }
+    gm_geosurface_free(s);
+    return d;
+}

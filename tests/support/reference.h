@@ -8,6 +8,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include <geomask/geodesics.h>
 #include <geomask/mesh.h>
 #include <geomask/pipeline.h>
 
@@ -15,6 +16,11 @@
  * surface (every new vertex is flat), 4^rounds times the triangles; the first vertices keep
  * their indices. NULL when out of memory. */
 gm_mesh *gmt_subdivide(const gm_mesh *m, int rounds);
+
+/* k distance fields over m (k × V floats, source after source) by `method` with default
+ * parameters; NULL with err set on failure (the caller frees). */
+float *gmt_mesh_distances(const gm_mesh *m, gm_geodesic_method method, const gm_geosource *src,
+                          size_t k, gm_error *err);
 
 /* Distance fields kept in memory by source vertex, as the daemon keeps them on disk. */
 typedef struct gmt_mem_cache {

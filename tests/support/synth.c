@@ -461,3 +461,16 @@ gm_constraint *gmt_auto_constraints(const gm_mesh *mesh, const double view[3], i
     free(q), free(nrm), free(zb), free(sc), free(xy), free(ok), free(pick);
     return out;
 }
+
+gm_job gmt_synth_job(const gmt_synth *c)
+{
+    gm_job j;
+    memset(&j, 0, sizeof j);
+    j.mesh = c->mesh;
+    j.image = c->image;
+    j.constraints = c->constraints;
+    j.k = c->k;
+    gm_params_init(&j.params);
+    j.params.threads = 2;
+    return j;
+}

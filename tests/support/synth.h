@@ -15,6 +15,7 @@
 #include <geomask/constraints.h>
 #include <geomask/image.h>
 #include <geomask/mesh.h>
+#include <geomask/pipeline.h>
 
 /* GMT_TUBE: a closed 360° tube (open ends) with the image wrapped once around it; the image's
  * left and right borders meet at a seam on the mesh, where constraint pairs must be flagged
@@ -44,6 +45,8 @@ typedef struct gmt_synth {
 /* Returns 0, or -1 with a message on stderr. */
 int gmt_synth_make(const gmt_synth_params *p, gmt_synth *out);
 void gmt_synth_free(gmt_synth *c);
+/* A job on the case with the default parameters on 2 threads (the case stays the owner). */
+gm_job gmt_synth_job(const gmt_synth *c);
 
 /* The unit icosphere of GMT_SPHERE (2,562 vertices) refined `rounds` times by midpoint
  * subdivision with the new vertices moved onto the sphere (outward, counter-clockwise faces).

@@ -20,14 +20,7 @@ static gmt_synth small_case(int64_t size, size_t k, size_t points)
 
 static gm_job job_of(const gmt_synth *c)
 {
-    gm_job j;
-    memset(&j, 0, sizeof j);
-    j.mesh = c->mesh;
-    j.image = c->image;
-    j.constraints = c->constraints;
-    j.k = c->k;
-    gm_params_init(&j.params);
-    j.params.threads = 2;
+    gm_job j = gmt_synth_job(c);
     return j;
 }
 

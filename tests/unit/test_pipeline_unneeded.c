@@ -19,14 +19,7 @@
 
 static gm_job job_of(const gmt_synth *c, gm_model model, unsigned outputs)
 {
-    gm_job j;
-    memset(&j, 0, sizeof j);
-    j.mesh = c->mesh;
-    j.image = c->image;
-    j.constraints = c->constraints;
-    j.k = c->k;
-    gm_params_init(&j.params);
-    j.params.threads = 2;
+    gm_job j = gmt_synth_job(c);
     j.params.solver = GM_SOLVER_MULTIGRID;
     j.params.model = model;
     j.params.outputs = outputs;
