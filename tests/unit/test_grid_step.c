@@ -76,8 +76,10 @@ static void test_upsample(void)
             worst = fmax(worst, fabs(p[2] - (-x + 0.25 * y - 7)));
         }
     CHECK_MSG(worst < 1e-9, "affine surface off by %g", worst);
-    CHECK_OK(gm_grid_step_upsample(coarse, w, h, 1, fine, &e), &e); /* step 1: a copy */
-    CHECK_NEAR(fine[3 * 10 + 2], coarse[3 * 10 + 2], 0);
+    /* step 1: a copy of a surface of the grid's own size */
+    double copy[3 * 23 * 17];
+    CHECK_OK(gm_grid_step_upsample(fine, w, h, 1, copy, &e), &e);
+    CHECK_NEAR(copy[3 * (16 * w + 22) + 2], fine[3 * (16 * w + 22) + 2], 0);
 }
 
 /* z of a smooth height field over the image, in pixels */
