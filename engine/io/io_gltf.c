@@ -30,7 +30,9 @@ typedef struct glb {
     uint8_t *face_textured;
     float *normals; /* 3 per vertex */
     float lo[3], hi[3];
-    gm_membuf png, json;
+    gm_membuf own_png, json;  /* own_png: the texture when this encodes it */
+    const unsigned char *png; /* the texture as PNG (own_png's or the caller's) */
+    size_t png_size;
     int nomem; /* one of our own buffers could not grow */
     uint64_t view_off[VIEWS], view_len[VIEWS], bin_len;
     int view_index[VIEWS]; /* -1: not written */
@@ -118,7 +120,7 @@ static void layout(glb *g)
 {
     uint64_t len[VIEWS] = {12 * (uint64_t)g->nv,       12 * (uint64_t)g->nv,
                            8 * (uint64_t)g->nv,        12 * (uint64_t)g->n_tex,
-                           12 * (uint64_t)g->n_unseen, (uint64_t)g->png.size};
+                           12 * (uint64_t)g->n_unseen, (uint64_t)g->png_size};
     if (!g->n_tex)
         len[VIEW_UV] = len[VIEW_PNG] = 0; /* nothing textured: no uv, no image */
     uint64_t off = 0;
@@ -240,7 +242,7 @@ static void write_bin(gmi_writer *w, const glb *g)
     write_indices(w, g, 1);
     write_indices(w, g, 0);
     if (g->n_tex)
-        gmi_write(w, g->png.data, g->png.size);
+        gmi_write(w, g->png, g->png_size);
 }
 
 /* Header, JSON chunk (padded with blanks), BIN chunk (padded with zeros). */
@@ -276,12 +278,11 @@ static gm_status emit(glb *g, const gm_sink *sink, gm_error *err)
     return gmi_writer_finish(&w, err);
 }
 
-gm_status gm_write_textured_glb(const gm_mesh *mesh, const double *uv, const uint8_t *has_uv,
-                                const uint8_t *face_textured, const gm_image *texture,
-                                const gm_sink *sink, gm_error *err)
+/* Either texture (encoded here) or png (png_size bytes, the caller's encoding of it). */
+static gm_status write_glb(const gm_mesh *mesh, const double *uv, const uint8_t *has_uv,
+                           const uint8_t *face_textured, const gm_image *texture, const void *png,
+                           size_t png_size, const gm_sink *sink, gm_error *err)
 {
-    if (!mesh || !texture || !sink || !sink->write)
-        return gmi_error(err, GM_E_INVALID_ARG, "gm_write_textured_glb: NULL argument");
     if (gm_mesh_is_cloud(mesh))
         return gmi_error(
             err, GM_E_UNSUPPORTED,
@@ -302,20 +303,44 @@ gm_status gm_write_textured_glb(const gm_mesh *mesh, const double *uv, const uin
         st = classify(&g, err);
     if (st == GM_OK)
         st = make_normals(&g, err);
-    if (st == GM_OK && g.n_tex) {
-        own_sink os = {&g.png, &g.nomem};
+    if (st == GM_OK && g.n_tex && png) {
+        g.png = png;
+        g.png_size = png_size;
+    } else if (st == GM_OK && g.n_tex) {
+        own_sink os = {&g.own_png, &g.nomem};
         gm_sink ps = {own_sink_write, &os};
         st = gm_image_write_png(texture, &ps, err);
         if (st != GM_OK && g.nomem)
             st = gmi_error_nomem(err, "the embedded texture");
+        g.png = g.own_png.data;
+        g.png_size = g.own_png.size;
     }
     if (st == GM_OK) {
         layout(&g);
         st = emit(&g, sink, err);
     }
-    gm_membuf_free(&g.png);
+    gm_membuf_free(&g.own_png);
     gm_membuf_free(&g.json);
     gmi_free(g.face_textured);
     gmi_free(g.normals);
     return st;
+}
+
+gm_status gm_write_textured_glb(const gm_mesh *mesh, const double *uv, const uint8_t *has_uv,
+                                const uint8_t *face_textured, const gm_image *texture,
+                                const gm_sink *sink, gm_error *err)
+{
+    if (!mesh || !texture || !sink || !sink->write)
+        return gmi_error(err, GM_E_INVALID_ARG, "gm_write_textured_glb: NULL argument");
+    return write_glb(mesh, uv, has_uv, face_textured, texture, NULL, 0, sink, err);
+}
+
+gm_status gmi_io_write_textured_glb_png(const gm_mesh *mesh, const double *uv,
+                                        const uint8_t *has_uv, const uint8_t *face_textured,
+                                        const void *png, size_t png_size, const gm_sink *sink,
+                                        gm_error *err)
+{
+    if (!mesh || !png || !png_size || !sink || !sink->write)
+        return gmi_error(err, GM_E_INVALID_ARG, "gmi_io_write_textured_glb_png: NULL argument");
+    return write_glb(mesh, uv, has_uv, face_textured, NULL, png, png_size, sink, err);
 }

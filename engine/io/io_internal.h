@@ -69,6 +69,12 @@ gm_status gmi_io_check_uv(const gm_mesh *mesh, const double *uv, const uint8_t *
                           gm_error *err);
 /* Every position fits a float (GM_E_UNSUPPORTED naming the vertex). */
 gm_status gmi_io_check_float_positions(const gm_mesh *mesh, gm_error *err);
+/* gm_write_textured_glb with the texture already encoded as PNG (png_size bytes, embedded
+ * as they are): the pipeline encodes it once for texture.png and the glb (write.c). */
+gm_status gmi_io_write_textured_glb_png(const gm_mesh *mesh, const double *uv,
+                                        const uint8_t *has_uv, const uint8_t *face_textured,
+                                        const void *png, size_t png_size, const gm_sink *sink,
+                                        gm_error *err);
 /* Nonzero when every corner of face f has uv (uv NULL: none has). */
 int gmi_io_face_textured(const gm_mesh *mesh, const double *uv, const uint8_t *has_uv,
                          const uint8_t *face_textured, size_t f);

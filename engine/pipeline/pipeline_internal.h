@@ -7,6 +7,7 @@
 #include <geomask/metrics.h>
 #include <geomask/pipeline.h>
 #include <geomask/progress.h>
+#include <geomask/sink.h>
 
 #include "core/internal.h"
 
@@ -59,6 +60,10 @@ struct gm_result {
     size_t cap_warnings;
     gmi_account account; /* the run's allocations, write included (core/internal.h) */
     gmi_kept kept;
+    /* texture.png as written (write.c): the glb embeds the same bytes, and a later job on
+     * the same image (texture_digest) takes them from its kept result */
+    gm_membuf texture_png;
+    uint8_t texture_digest[32];
 };
 
 /* One run of gm_pipeline_run: the job, what the stages made so far. */

@@ -23,6 +23,7 @@ void gm_result_free(gm_result *r)
         gmi_free(r->warnings[i]);
     gmi_free(r->warnings);
     gmi_kept_free(&r->kept);
+    gm_membuf_free(&r->texture_png);
     gmi_free(r);
 }
 
@@ -36,7 +37,7 @@ size_t gm_result_bytes(const gm_result *r)
     /* pixels, uvpx, uv and the kept positions (2 doubles each), uv state */
     b += nv * (4 * 16 + 1) + (size_t)in->faces + (size_t)in->triangles;
     b += k * k * sizeof(double) + (k + r->kept.user_k) * (sizeof(gm_constraint) + sizeof(size_t));
-    b += in->n_warnings * 160;
+    b += in->n_warnings * 160 + r->texture_png.size;
     return b;
 }
 

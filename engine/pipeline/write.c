@@ -4,6 +4,7 @@
 #include <geomask/io.h>
 #include <geomask/relief.h>
 
+#include "io/io_internal.h"
 #include "pipeline/pipeline_internal.h"
 
 typedef gm_status (*write_fn)(const gm_result *r, const gm_job *job, const gm_sink *s,
@@ -37,8 +38,10 @@ static gm_status write_mtl(const gm_result *r, const gm_job *job, const gm_sink 
 static gm_status write_texture(const gm_result *r, const gm_job *job, const gm_sink *s,
                                gm_error *err)
 {
-    (void)r;
-    return gm_image_write_png(job->image, s, err);
+    (void)job;
+    if (s->write(s->user, r->texture_png.data, r->texture_png.size) != 0)
+        return gmi_error(err, GM_E_CALLBACK, "writing the PNG: the sink reported a failure");
+    return GM_OK;
 }
 
 static gm_status write_ply(const gm_result *r, const gm_job *job, const gm_sink *s, gm_error *err)
@@ -48,8 +51,42 @@ static gm_status write_ply(const gm_result *r, const gm_job *job, const gm_sink 
 
 static gm_status write_glb(const gm_result *r, const gm_job *job, const gm_sink *s, gm_error *err)
 {
-    return gm_write_textured_glb(job->mesh, r->uv, r->uv_state, r->face_textured, job->image, s,
-                                 err);
+    (void)job;
+    return gmi_io_write_textured_glb_png(job->mesh, r->uv, r->uv_state, r->face_textured,
+                                         r->texture_png.data, r->texture_png.size, s, err);
+}
+
+/*
+ * The texture as PNG into r->texture_png, once per job for texture.png and the glbs:
+ * libpng's deflate of a 512² image takes 60-90 ms here, half the write stage, and the
+ * glb embeds the same file. A kept result (gm_job.previous) that encoded the same image
+ * (by content digest) gives its bytes instead, so a re-run on one image (a moved pin on
+ * the web page) encodes nothing; the bytes are the same either way.
+ */
+static gm_status texture_png(gm_result *r, const gm_job *job, gm_error *err)
+{
+    const uint8_t *digest = gm_image_digest(job->image);
+    const gm_result *p = job->previous;
+    if (r->texture_png.size && !memcmp(r->texture_digest, digest, sizeof r->texture_digest))
+        return GM_OK;
+    gm_membuf_free(&r->texture_png);
+    gm_status st;
+    if (p && p->texture_png.size && !memcmp(p->texture_digest, digest, sizeof p->texture_digest)) {
+        st = gm_membuf_append(&r->texture_png, p->texture_png.data, p->texture_png.size);
+        if (st != GM_OK)
+            st = gmi_error_nomem(err, "the texture");
+    } else {
+        gm_sink sink = gm_membuf_sink(&r->texture_png);
+        st = gm_image_write_png(job->image, &sink, err);
+        if (st == GM_E_CALLBACK) /* a membuf sink fails only when it cannot grow */
+            st = gmi_error_nomem(err, "the texture");
+    }
+    if (st != GM_OK) {
+        gm_membuf_free(&r->texture_png);
+        return st;
+    }
+    memcpy(r->texture_digest, digest, sizeof r->texture_digest);
+    return GM_OK;
 }
 
 static gm_status write_one(const gm_result *r, const gm_job *job, const gm_artifact_writer *w,
@@ -92,7 +129,8 @@ static gm_status write_relief(gm_result *r, const gm_job *job, const gm_artifact
         st = w->open(w->user, name, &sink, err);
         if (st != GM_OK)
             break;
-        st = i ? gm_write_textured_glb(rel.mesh, rel.uv, rel.has_uv, NULL, job->image, &sink, err)
+        st = i ? gmi_io_write_textured_glb_png(rel.mesh, rel.uv, rel.has_uv, NULL,
+                                               r->texture_png.data, r->texture_png.size, &sink, err)
                : gm_write_textured_ply(rel.mesh, rel.uv, rel.has_uv, job->image, "texture.png",
                                        &sink, err);
         gm_status cst = w->close(w->user, name, st == GM_OK, st == GM_OK ? err : NULL);
@@ -133,6 +171,10 @@ gm_status gm_pipeline_write(gm_result *r, const gm_job *job, const gm_artifact_w
     gmi_account_enter(&r->account);
     gmi_account_mark(&r->account);
     gm_status st = gmi_tick_force(&tk, 0.0);
+    const unsigned textured = GM_OUTPUT_TEXTURED_OBJ | GM_OUTPUT_TEXTURED_PLY |
+                              GM_OUTPUT_TEXTURED_GLB | GM_OUTPUT_RELIEF_GLB;
+    if (st == GM_OK && (o & textured))
+        st = texture_png(r, job, err);
     size_t n = sizeof items / sizeof items[0];
     for (size_t i = 0; i < n && st == GM_OK; i++) {
         if (!(o & items[i].mask))

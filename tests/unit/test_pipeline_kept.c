@@ -346,6 +346,192 @@ static void test_unrelated_previous_ignored(void)
     gmt_synth_free(&a), gmt_synth_free(&b), gmt_synth_free(&d);
 }
 
+/* The artifacts written, by name, into one buffer each. */
+#define ARTIFACTS_MAX 12
+typedef struct written {
+    const char *name[ARTIFACTS_MAX];
+    gm_membuf buf[ARTIFACTS_MAX];
+    int n;
+} written;
+
+static gm_status w_open(void *user, const char *name, gm_sink *sink, gm_error *err)
+{
+    (void)err;
+    written *w = user;
+    if (w->n == ARTIFACTS_MAX)
+        return GM_E_INVALID_ARG;
+    w->name[w->n] = name;
+    memset(&w->buf[w->n], 0, sizeof w->buf[w->n]);
+    *sink = gm_membuf_sink(&w->buf[w->n]);
+    w->n++;
+    return GM_OK;
+}
+
+static gm_status w_close(void *user, const char *name, int ok, gm_error *err)
+{
+    (void)user, (void)name, (void)err;
+    return ok ? GM_OK : GM_E_CALLBACK;
+}
+
+static void written_free(written *w)
+{
+    for (int i = 0; i < w->n; i++)
+        gm_membuf_free(&w->buf[i]);
+    w->n = 0;
+}
+
+static gm_status write_all(gm_result *r, const gm_job *j, written *w)
+{
+    memset(w, 0, sizeof *w);
+    gm_artifact_writer aw = {w, w_open, w_close};
+    gm_status st = gm_pipeline_write(r, j, &aw, NULL, NULL);
+    if (st != GM_OK)
+        written_free(w);
+    return st;
+}
+
+static const gm_membuf *artifact(const written *w, const char *name)
+{
+    for (int i = 0; i < w->n; i++)
+        if (!strcmp(w->name[i], name))
+            return &w->buf[i];
+    return NULL;
+}
+
+static int same_bytes(const gm_membuf *a, const gm_membuf *b)
+{
+    return a && b && a->size == b->size && !memcmp(a->data, b->data, a->size);
+}
+
+/* b's bytes occur in a */
+static int contains(const gm_membuf *a, const gm_membuf *b)
+{
+    for (size_t i = 0; a && b && b->size && i + b->size <= a->size; i++)
+        if (!memcmp(a->data + i, b->data, b->size))
+            return 1;
+    return 0;
+}
+
+/* texture.png is encoded once per job and taken from a kept result on the same image: a
+ * moved pin's artifacts are those of the same job without it, byte for byte (direct
+ * solver), the glb embeds texture.png's bytes, and a kept result on another image of the
+ * same size gives its image's texture to nobody. */
+static void test_texture_from_kept(void)
+{
+    gmt_synth c = make_case(48, 8, 300);
+    gm_job j = job_of(&c, GM_SOLVER_DIRECT);
+    gm_result *first = run(&j);
+    written wf, wm, wc, wo;
+    CHECK(first && write_all(first, &j, &wf) == GM_OK);
+    gm_constraint moved[8];
+    memcpy(moved, c.constraints, c.k * sizeof *moved);
+    moved[0].x += 1.0;
+    j.constraints = moved;
+    j.previous = first;
+    gm_result *rm = run(&j);
+    CHECK(rm && write_all(rm, &j, &wm) == GM_OK);
+    j.previous = NULL;
+    gm_result *rc = run(&j);
+    CHECK(rc && write_all(rc, &j, &wc) == GM_OK);
+    gm_membuf fresh;
+    memset(&fresh, 0, sizeof fresh);
+    gm_sink fs = gm_membuf_sink(&fresh);
+    gm_error e;
+    CHECK_OK(gm_image_write_png(c.image, &fs, &e), &e);
+    CHECK(same_bytes(artifact(&wm, "texture.png"), &fresh));
+    CHECK(same_bytes(artifact(&wf, "texture.png"), &fresh));
+    CHECK(contains(artifact(&wm, "textured.glb"), &fresh));
+    CHECK(wm.n == wc.n && wm.n >= 7);
+    for (int i = 0; i < wm.n && i < wc.n; i++)
+        CHECK_MSG(!strcmp(wm.name[i], wc.name[i]) && same_bytes(&wm.buf[i], &wc.buf[i]),
+                  "%s: kept and cold differ", wm.name[i]);
+    /* another image of the same size, the kept result of the first */
+    size_t n = (size_t)(gm_image_width(c.image) * gm_image_height(c.image)) *
+               (size_t)gm_image_channels(c.image);
+    uint8_t *px = malloc(n);
+    gm_image *other = NULL;
+    if (px) {
+        for (size_t i = 0; i < n; i++)
+            px[i] = (uint8_t)(255 - gm_image_pixels(c.image)[i]);
+        CHECK_OK(gm_image_create(gm_image_width(c.image), gm_image_height(c.image),
+                                 gm_image_channels(c.image), px, &other, &e),
+                 &e);
+    }
+    gm_membuf ofresh;
+    memset(&ofresh, 0, sizeof ofresh);
+    gm_sink os = gm_membuf_sink(&ofresh);
+    if (other) {
+        CHECK_OK(gm_image_write_png(other, &os, &e), &e);
+        j.image = other;
+        j.previous = first;
+        gm_result *ro = run(&j);
+        CHECK(ro && write_all(ro, &j, &wo) == GM_OK);
+        CHECK(same_bytes(artifact(&wo, "texture.png"), &ofresh));
+        CHECK(contains(artifact(&wo, "textured.glb"), &ofresh));
+        CHECK(!contains(artifact(&wo, "textured.glb"), &fresh));
+        written_free(&wo);
+        gm_result_free(ro);
+    }
+    gm_membuf_free(&ofresh), gm_membuf_free(&fresh);
+    gm_image_free(other);
+    free(px);
+    written_free(&wf), written_free(&wm), written_free(&wc);
+    gm_result_free(rc), gm_result_free(rm), gm_result_free(first);
+    gmt_synth_free(&c);
+}
+
+/* A run on a kept result and its artifacts (the texture copied from the kept result),
+ * each allocation failing in turn: GM_E_NOMEM, nothing leaked. */
+static gmt_synth write_case;
+static gm_result *write_previous;
+
+/* Sinks that allocate nothing, so that every failed allocation is the engine's. */
+static int count_write(void *user, const void *data, size_t size)
+{
+    (void)data;
+    *(size_t *)user += size;
+    return 0;
+}
+
+static gm_status count_open(void *user, const char *name, gm_sink *sink, gm_error *err)
+{
+    (void)name, (void)err;
+    *sink = (gm_sink){count_write, user};
+    return GM_OK;
+}
+
+static gm_status write_body(void *ctx)
+{
+    (void)ctx;
+    gm_job j = job_of(&write_case, GM_SOLVER_AUTO);
+    j.params.threads = 1;
+    j.params.omega = 2.0;
+    j.previous = write_previous;
+    gm_result *r = NULL;
+    gm_status st = gm_pipeline_run(&j, NULL, &r, NULL);
+    size_t bytes = 0;
+    gm_artifact_writer aw = {&bytes, count_open, w_close};
+    if (st == GM_OK)
+        st = gm_pipeline_write(r, &j, &aw, NULL, NULL);
+    gm_result_free(r);
+    return st;
+}
+
+static void test_allocation_failures_write(void)
+{
+    write_case = make_case(12, 4, 36);
+    gm_job j = job_of(&write_case, GM_SOLVER_AUTO);
+    j.params.threads = 1;
+    written w;
+    write_previous = run(&j);
+    CHECK(write_previous && write_all(write_previous, &j, &w) == GM_OK);
+    written_free(&w);
+    if (write_previous)
+        CHECK(gmt_fault_loop(write_body, NULL, GM_OK) > 10);
+    gm_result_free(write_previous);
+    gmt_synth_free(&write_case);
+}
+
 /* Every allocation of a restored run failing in turn: GM_E_NOMEM, nothing leaked, the
  * kept result untouched (the last loop round succeeds on it). */
 static gmt_synth fault_case;
@@ -380,4 +566,5 @@ static void test_allocation_failures_restored(void)
 
 GMT_MAIN(GMT_CASE(test_omega_only_direct), GMT_CASE(test_omega_only_multigrid),
          GMT_CASE(test_changed_input_direct), GMT_CASE(test_changed_input_multigrid),
-         GMT_CASE(test_unrelated_previous_ignored), GMT_CASE(test_allocation_failures_restored))
+         GMT_CASE(test_unrelated_previous_ignored), GMT_CASE(test_allocation_failures_restored),
+         GMT_CASE(test_texture_from_kept), GMT_CASE(test_allocation_failures_write))
