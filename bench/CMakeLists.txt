@@ -10,6 +10,17 @@ foreach(src ${GM_BENCH_SOURCES})
                              ${CHOLMOD_INCLUDE_DIR})
   target_compile_definitions(${name} PRIVATE GM_SHARED_DATA_DIR="${GM_SHARED_DATA}")
   target_link_libraries(${name} PRIVATE geomask_api geomask_engine)
+  if(name STREQUAL "bench_table1" AND TARGET geomaskd AND CURL_FOUND AND GM_BUILD_TESTS)
+    # the moved-pin job through a real geomaskd (daemon.c): the tests' daemon and HTTP helpers
+    target_sources(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemon.c)
+    target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests
+                               ${CMAKE_SOURCE_DIR}/tests/integration)
+    target_compile_definitions(${name} PRIVATE GM_BENCH_DAEMON=1
+                               GM_BINARY_DIR="${CMAKE_BINARY_DIR}"
+                               GM_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")
+    target_link_libraries(${name} PRIVATE gm_test_support PkgConfig::CURL)
+    add_dependencies(${name} geomaskd)
+  endif()
   if(name STREQUAL "bench_farm")
     # the store and the farm: the daemon, the tests' cluster and HTTP helpers
     if(TARGET geomaskd AND CURL_FOUND AND GM_BUILD_TESTS)

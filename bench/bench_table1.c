@@ -25,6 +25,7 @@
 #include <geomask/pipeline.h>
 
 #include "api_constraints.h"
+#include "daemon.h"
 #include "reference.h"
 #include "util.h"
 
@@ -181,6 +182,8 @@ typedef struct case_figures {
     char solver[16], model[16];
     int iterations[2], moved_iterations[2], moved_cold_iterations[2];
     unsigned omega_skipped;
+    int daemon_ran; /* 1: measured, 0: not built with geomaskd and libcurl, -1: failed */
+    bench_daemon_figures daemon;
 } case_figures;
 
 static double cpu_seconds(void)
@@ -344,6 +347,49 @@ static void moved_pin(const bcase *c, gm_job *job, const gm_mesh *mesh, gm_const
     gm_result_free(r2);
 }
 
+/* The moved-pin job through a real geomaskd (bench/daemon.c), after the in-process rows. */
+static void through_daemon(const bench_daemon_case *dc, case_figures *fig)
+{
+#ifdef GM_BENCH_DAEMON
+    bench_daemon_figures *d = &fig->daemon;
+    fflush(stdout);
+    fig->daemon_ran = bench_daemon_moved_pin(dc, d) ? -1 : 1;
+    if (fig->daemon_ran < 0) {
+        printf("  %-10s geomaskd: %s\n", "", d->error);
+        return;
+    }
+    const bench_daemon_job *j[2] = {&d->cold, &d->moved};
+    const char *what[2] = {"first job (cold daemon)", "moved pin (kept state warm)"};
+    printf("  %-10s through geomaskd (engine_threads %d, outputs: %s):\n", "", dc->engine_threads,
+           d->outputs);
+    const int st[5] = {GM_STAGE_DEFORM_INITIAL, GM_STAGE_GEODESICS_MESH, GM_STAGE_GEODESICS_IMAGE,
+                       GM_STAGE_MATCHING, GM_STAGE_DEFORM_FINAL};
+    for (int i = 0; i < 2; i++) {
+        printf("  %-10s", i ? "daemon mv" : "daemon 1st");
+        double sum = 0;
+        for (int s = 0; s < 5; s++) {
+            printf(" %8.3f", j[i]->seconds[st[s]]);
+            sum += j[i]->seconds[st[s]];
+        }
+        printf(" %8.3f   (+ uv %.3f, load %.3f, write %.3f)\n", sum + j[i]->seconds[GM_STAGE_UV],
+               j[i]->seconds[GM_STAGE_UV], j[i]->load, j[i]->write);
+    }
+    for (int i = 0; i < 2; i++)
+        printf("  %-10s   %-28s POST -> succeeded %.3f s: POST answered %.3f s, queued %.3f s, "
+               "worker run %.3f s (job's own %.3f s: load %.3f, write %.3f), seen %.3f s after; "
+               "previous used %s, %d stages skipped\n",
+               "", what[i], j[i]->wall, j[i]->post, j[i]->queued, j[i]->run, j[i]->job_total,
+               j[i]->load, j[i]->write, j[i]->seen, j[i]->previous_used ? "yes" : "no",
+               __builtin_popcount(j[i]->skipped));
+    printf("  %-10s   moved-pin jobs, each on the previous one's state: min %.3f s, median "
+           "%.3f s of %d; then report.json + textured.glb (the page's reads) %.3f s\n",
+           "", d->moved_min, d->moved_median, d->n_moved, d->fetch);
+#else
+    (void)dc;
+    (void)fig;
+#endif
+}
+
 static int run_case(const bcase *c, const gm_params *base, case_figures *fig)
 {
     memset(fig, 0, sizeof *fig);
@@ -446,8 +492,30 @@ static int run_case(const bcase *c, const gm_params *base, case_figures *fig)
         printf("  run failed: %s\n", e.msg);
         ok = 0;
     }
+    /* the in-process rows' constraints and moved pin, for the daemon's jobs */
+    gm_constraint *first = ok && c->moved_now ? malloc(2 * k * sizeof *first) : NULL,
+                  *moved = first ? first + k : NULL;
+    if (first) {
+        memcpy(first, con, k * sizeof *first);
+        memcpy(moved, con, k * sizeof *moved);
+        move_pin(mesh, moved, k);
+    }
     if (ok && c->moved_now)
         moved_pin(c, &job, mesh, con, k, r, fig);
+    if (first) {
+        bench_daemon_case dc = {mp,
+                                ip,
+                                c->width > 0 ? img : NULL,
+                                first,
+                                moved,
+                                k,
+                                base,
+                                base->threads > 0 ? base->threads
+                                                  : (int)sysconf(_SC_NPROCESSORS_ONLN),
+                                4};
+        through_daemon(&dc, fig);
+    }
+    free(first);
     gm_result_free(r);
     gm_grid_free(grid);
     gm_geosurface_free(gs);
@@ -523,9 +591,23 @@ static void print_summary(const case_figures *fig, const int *ran)
                      x->omega_cold_cpu, x->omega_uv_max);
             printf("| %-44s | %-22s | %-18s | %-30s |\n", "    the same cold (caches kept)", "-",
                    "-", m);
+            const bench_daemon_figures *d = &x->daemon;
+            if (x->daemon_ran > 0)
+                snprintf(m, sizeof m, "%.3f s (job's own %.3f s; median of %d %.3f s)",
+                         d->moved.wall, d->moved.job_total, d->n_moved, d->moved_median);
+            else
+                snprintf(m, sizeof m, "%s",
+                         x->daemon_ran < 0 ? "failed (see above)"
+                                           : "not measured (built without geomaskd or libcurl)");
             printf("| %-44s | %-22s | < %-16.2g | %-30s |\n",
-                   "  the same through geomaskd (POST -> succeeded)", "-", 0.4,
-                   "not measured (issue 9 phase 2)");
+                   "  the same through geomaskd (POST -> succeeded)", "-", 0.4, m);
+            if (x->daemon_ran > 0) {
+                snprintf(m, sizeof m, "%.3f s (job's own %.3f s)", d->cold.wall, d->cold.job_total);
+                printf("| %-44s | %-22s | %-18s | %-30s |\n", "    first job, cold daemon", "-",
+                       "-", m);
+                printf("| %-44s | %-22s | %-18s | %-30s |\n", "    outputs requested", "-", "-",
+                       "the page's: none named, so all of SPEC 4 (default)");
+            }
         }
     }
 }
