@@ -4,7 +4,9 @@
  * figures beside ours, peak RSS, and a re-run with one constraint moved to a neighbouring
  * vertex using kept per-mesh state (geodesic surface, grid, field cache). Then issue 9's
  * table: each row's figure before the multigrid solver ("now", measured with the direct
- * solver on this machine kind), its target, and this run's figure.
+ * solver on this machine kind), its target, and this run's figure. For igea262k the
+ * moved-pin job also runs through a real geomaskd (bench/daemon.c): POST -> succeeded with
+ * the daemon's kept state warm, beside the cold first job.
  *
  *   bench_table1 [case ...]    cases: face igea65k igea262k male eight spot igea10mp
  *                              (default: all)
@@ -605,8 +607,11 @@ static void print_summary(const case_figures *fig, const int *ran)
                 snprintf(m, sizeof m, "%.3f s (job's own %.3f s)", d->cold.wall, d->cold.job_total);
                 printf("| %-44s | %-22s | %-18s | %-30s |\n", "    first job, cold daemon", "-",
                        "-", m);
-                printf("| %-44s | %-22s | %-18s | %-30s |\n", "    outputs requested", "-", "-",
-                       "the page's: none named, so all of SPEC 4 (default)");
+                char o[300];
+                snprintf(o, sizeof o, "%s: %s",
+                         d->default_outputs ? "none named (as the page), so all" : "--no-initial",
+                         d->outputs);
+                printf("| %-44s | %-22s | %-18s | %-30s |\n", "    outputs requested", "-", "-", o);
             }
         }
     }

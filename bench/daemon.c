@@ -274,6 +274,9 @@ int bench_daemon_moved_pin(const bench_daemon_case *c, bench_daemon_figures *out
 {
     memset(out, 0, sizeof *out);
     out->moved_median = out->moved_min = out->fetch = NAN;
+    gm_params def;
+    gm_params_init(&def);
+    out->default_outputs = c->params->outputs == def.outputs;
     gmd d;
     memset(&d, 0, sizeof d);
     gmd_fresh_dir(&d, "daemon");

@@ -50,9 +50,10 @@ typedef struct bench_daemon_figures {
     bench_daemon_job cold, moved;
     double moved_median, moved_min; /* over the first moved job and the repeats */
     int n_moved;
-    double fetch;      /* after the moved job: report.json + textured.glb, as the page reads */
-    char outputs[200]; /* the artifacts the jobs wrote */
-    char error[200];   /* "" when all ran */
+    double fetch;        /* after the moved job: report.json + textured.glb, as the page reads */
+    int default_outputs; /* the jobs named no outputs (the web page's request) */
+    char outputs[200];   /* the artifacts the jobs wrote */
+    char error[200];     /* "" when all ran */
 } bench_daemon_figures;
 
 /* 0 when every job succeeded; otherwise nonzero with out->error saying what failed. */
