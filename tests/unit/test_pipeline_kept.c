@@ -480,10 +480,11 @@ static void test_texture_from_kept(void)
     gmt_synth_free(&c);
 }
 
-/* A run on a kept result and its artifacts (the texture copied from the kept result),
- * each allocation failing in turn: GM_E_NOMEM, nothing leaked. */
-static gmt_synth write_case;
-static gm_result *write_previous;
+/* Every allocation of a restored run and its artifacts (the texture copied from the kept
+ * result) failing in turn: GM_E_NOMEM, nothing leaked, the kept result untouched (the
+ * last loop round succeeds on it). */
+static gmt_synth fault_case;
+static gm_result *fault_previous;
 
 /* Sinks that allocate nothing, so that every failed allocation is the engine's. */
 static int count_write(void *user, const void *data, size_t size)
@@ -500,43 +501,6 @@ static gm_status count_open(void *user, const char *name, gm_sink *sink, gm_erro
     return GM_OK;
 }
 
-static gm_status write_body(void *ctx)
-{
-    (void)ctx;
-    gm_job j = job_of(&write_case, GM_SOLVER_AUTO);
-    j.params.threads = 1;
-    j.params.omega = 2.0;
-    j.previous = write_previous;
-    gm_result *r = NULL;
-    gm_status st = gm_pipeline_run(&j, NULL, &r, NULL);
-    size_t bytes = 0;
-    gm_artifact_writer aw = {&bytes, count_open, w_close};
-    if (st == GM_OK)
-        st = gm_pipeline_write(r, &j, &aw, NULL, NULL);
-    gm_result_free(r);
-    return st;
-}
-
-static void test_allocation_failures_write(void)
-{
-    write_case = make_case(12, 4, 36);
-    gm_job j = job_of(&write_case, GM_SOLVER_AUTO);
-    j.params.threads = 1;
-    written w;
-    write_previous = run(&j);
-    CHECK(write_previous && write_all(write_previous, &j, &w) == GM_OK);
-    written_free(&w);
-    if (write_previous)
-        CHECK(gmt_fault_loop(write_body, NULL, GM_OK) > 10);
-    gm_result_free(write_previous);
-    gmt_synth_free(&write_case);
-}
-
-/* Every allocation of a restored run failing in turn: GM_E_NOMEM, nothing leaked, the
- * kept result untouched (the last loop round succeeds on it). */
-static gmt_synth fault_case;
-static gm_result *fault_previous;
-
 static gm_status fault_body(void *ctx)
 {
     (void)ctx;
@@ -548,6 +512,10 @@ static gm_status fault_body(void *ctx)
     gm_status st = gm_pipeline_run(&j, NULL, &r, NULL);
     if (r)
         CHECK_EQ_INT(gm_result_info_get(r)->stages_skipped, RESTORED);
+    size_t bytes = 0;
+    gm_artifact_writer aw = {&bytes, count_open, w_close};
+    if (st == GM_OK)
+        st = gm_pipeline_write(r, &j, &aw, NULL, NULL);
     gm_result_free(r);
     return st;
 }
@@ -558,6 +526,9 @@ static void test_allocation_failures_restored(void)
     gm_job j = job_of(&fault_case, GM_SOLVER_AUTO);
     j.params.threads = 1;
     fault_previous = run(&j);
+    written w;
+    CHECK(fault_previous && write_all(fault_previous, &j, &w) == GM_OK);
+    written_free(&w);
     if (fault_previous)
         CHECK(gmt_fault_loop(fault_body, NULL, GM_OK) > 10);
     gm_result_free(fault_previous);
@@ -567,4 +538,4 @@ static void test_allocation_failures_restored(void)
 GMT_MAIN(GMT_CASE(test_omega_only_direct), GMT_CASE(test_omega_only_multigrid),
          GMT_CASE(test_changed_input_direct), GMT_CASE(test_changed_input_multigrid),
          GMT_CASE(test_unrelated_previous_ignored), GMT_CASE(test_allocation_failures_restored),
-         GMT_CASE(test_texture_from_kept), GMT_CASE(test_allocation_failures_write))
+         GMT_CASE(test_texture_from_kept))
