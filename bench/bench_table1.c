@@ -525,7 +525,7 @@ static int run_case(const bcase *c, const gm_params *base, case_figures *fig)
     gm_mesh_free(mesh);
     gm_image_free(img);
     free(con);
-    return ok ? 0 : 1;
+    return ok && fig->daemon_ran >= 0 ? 0 : 1;
 }
 
 static void print_summary(const case_figures *fig, const int *ran)
