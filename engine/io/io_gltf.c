@@ -58,32 +58,15 @@ static int own_sink_write(void *user, const void *data, size_t size)
  * normal), normalised; a vertex in no triangle, or only in degenerate ones, gets +z. */
 static gm_status make_normals(glb *g, gm_error *err)
 {
-    double *acc = gmi_calloc(3 * (g->nv ? g->nv : 1), sizeof *acc);
+    double *acc = gmi_malloc_array(3 * (g->nv ? g->nv : 1), sizeof *acc);
     g->normals = gmi_malloc_array(3 * (g->nv ? g->nv : 1), sizeof *g->normals);
     if (!acc || !g->normals) {
         gmi_free(acc);
         return gmi_error_nomem(err, "vertex normals");
     }
-    const double *p = gm_mesh_positions(g->mesh);
-    const uint32_t *t = gm_mesh_triangles(g->mesh);
-    for (size_t i = 0; i < g->nt; i++) {
-        const double *a = p + 3 * t[3 * i], *b = p + 3 * t[3 * i + 1], *c = p + 3 * t[3 * i + 2];
-        double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-        double v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-        double n[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
-                       u[0] * v[1] - u[1] * v[0]};
-        for (int k = 0; k < 3; k++)
-            for (int d = 0; d < 3; d++)
-                acc[3 * t[3 * i + k] + d] += n[d];
-    }
-    for (size_t v = 0; v < g->nv; v++) {
-        double *n = acc + 3 * v;
-        double l = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-        if (!(l > 0) || !isfinite(l))
-            n[0] = 0, n[1] = 0, n[2] = 1, l = 1;
-        for (int d = 0; d < 3; d++)
-            g->normals[3 * v + d] = (float)(n[d] / l);
-    }
+    gmi_vertex_normals(gm_mesh_positions(g->mesh), g->nv, gm_mesh_triangles(g->mesh), g->nt, acc);
+    for (size_t q = 0; q < 3 * g->nv; q++)
+        g->normals[q] = (float)acc[q];
     gmi_free(acc);
     return GM_OK;
 }

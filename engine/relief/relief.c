@@ -79,33 +79,6 @@ static double sample(const float *d, size_t w, size_t h, double u, double v)
     return a * (1 - fy) + b * fy;
 }
 
-/* Area-weighted unit vertex normals; a vertex in no proper triangle gets +z. */
-static void vertex_normals(const double *p, size_t nv, const uint32_t *t, size_t nt, double *n)
-{
-    memset(n, 0, 3 * nv * sizeof *n);
-    for (size_t f = 0; f < nt; f++) {
-        const double *a = p + 3 * t[3 * f], *b = p + 3 * t[3 * f + 1], *c = p + 3 * t[3 * f + 2];
-        double e[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-        double g[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-        double x[3] = {e[1] * g[2] - e[2] * g[1], e[2] * g[0] - e[0] * g[2],
-                       e[0] * g[1] - e[1] * g[0]};
-        for (int k = 0; k < 3; k++)
-            for (int d = 0; d < 3; d++)
-                n[3 * t[3 * f + (size_t)k] + (size_t)d] += x[d];
-    }
-    for (size_t v = 0; v < nv; v++) {
-        double *m = n + 3 * v, l = sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]);
-        if (l > 0 && isfinite(l)) {
-            m[0] /= l;
-            m[1] /= l;
-            m[2] /= l;
-        } else {
-            m[0] = m[1] = 0;
-            m[2] = 1;
-        }
-    }
-}
-
 /* The working triangle mesh: positions, uv, has_uv, triangles and per-triangle texture. */
 typedef struct tri_mesh {
     double *p, *uv;
@@ -289,7 +262,7 @@ static gm_status displace(tri_mesh *m, const float *detail, size_t w, size_t h, 
     if (cloud)
         memcpy(n, cloud_normals, 3 * nv * sizeof *n);
     else
-        vertex_normals(m->p, nv, m->t, m->nt, n);
+        gmi_vertex_normals(m->p, nv, m->t, m->nt, n);
     for (size_t f = 0; f < m->nt; f++)
         if (m->tex[f])
             for (int k = 0; k < 3; k++)
@@ -308,7 +281,7 @@ static gm_status displace(tri_mesh *m, const float *detail, size_t w, size_t h, 
         memcpy(out->normals, n, 3 * nv * sizeof *n);
         st = gm_mesh_create_cloud(m->p, n, nv, &out->mesh, err);
     } else {
-        vertex_normals(m->p, nv, m->t, m->nt, out->normals);
+        gmi_vertex_normals(m->p, nv, m->t, m->nt, out->normals);
         for (size_t f = 0; f <= m->nt; f++)
             off[f] = (uint32_t)(3 * f);
         st = gm_mesh_create(m->p, nv, off, m->t, m->nt, &out->mesh, err);

@@ -699,4 +699,23 @@ static inline long gmd_raw(const gmd *d, const char *req, size_t len, char *out,
     return (long)n;
 }
 
+/* A stored file changed by one digit, its length kept (the first '3' after byte 20 becomes
+ * '4'): what a tampered blob looks like. 0, or -1 when the file cannot be read, has no such
+ * digit or cannot be written back. */
+static inline int gmd_tamper_digit(const char *path)
+{
+    size_t n = 0;
+    unsigned char *bytes = gmt_read_file(path, &n);
+    unsigned char *digit = bytes && n > 20 ? memchr(bytes + 20, '3', n - 20) : NULL;
+    int ok = digit != NULL;
+    if (digit)
+        *digit = '4';
+    FILE *f = ok ? fopen(path, "wb") : NULL;
+    ok = f && fwrite(bytes, 1, n, f) == n;
+    if (f && fclose(f) != 0)
+        ok = 0;
+    free(bytes);
+    return ok ? 0 : -1;
+}
+
 #endif

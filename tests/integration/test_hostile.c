@@ -310,16 +310,7 @@ static void test_blobs_verified(void)
     snprintf(m2.image_id, sizeof m2.image_id, "%s", c.image_id);
     snprintf(m2.mesh_id, sizeof m2.mesh_id, "%s", id);
     blob_path(&d, id, path, sizeof path);
-    size_t n = 0;
-    unsigned char *bytes = gmt_read_file(path, &n);
-    unsigned char *digit = bytes ? memchr(bytes + 20, '3', n - 20) : NULL;
-    CHECK(digit != NULL);
-    if (digit)
-        *digit = '4';
-    FILE *f = fopen(path, "wb");
-    CHECK(f && fwrite(bytes, 1, n, f) == n);
-    fclose(f);
-    free(bytes);
+    CHECK(gmd_tamper_digit(path) == 0);
     char *body = gmd_job_body(&m2, -1, 0, NULL);
     gmd_resp r;
     gmd_request(&d, "POST", "/v1/jobs", body, strlen(body), &r);

@@ -231,17 +231,7 @@ static void test_storage_faults_on_postgresql(void)
     CHECK(gmd_case_upload(&d, &c) == 0);
     /* one digit of the mesh changed on the store, same length */
     blob_file(store, c.mesh_id, path, sizeof path);
-    size_t n = 0;
-    unsigned char *bytes = gmt_read_file(path, &n);
-    unsigned char *digit = bytes ? memchr(bytes + 20, '3', n - 20) : NULL;
-    CHECK(digit != NULL);
-    if (digit)
-        *digit = '4';
-    FILE *f = fopen(path, "wb");
-    CHECK(f && fwrite(bytes, 1, n, f) == n);
-    if (f)
-        fclose(f);
-    free(bytes);
+    CHECK(gmd_tamper_digit(path) == 0);
     char *body = gmd_job_body(&c, -1, 0, NULL);
     gmd_resp r;
     gmd_request(&d, "POST", "/v1/jobs", body, strlen(body), &r);
