@@ -592,7 +592,12 @@ srv_status srv_http_start(const srv_http_env *env, srv_http **out, srv_error *er
     }
     MHD_set_panic_func(mhd_panic, NULL);
     const srv_config *cfg = env->cfg;
-    unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_ALLOW_SUSPEND_RESUME |
+    /* poll(), not epoll: with epoll, MHD_quiesce_daemon (our graceful stop) races a polling
+     * thread that removes the same listen FD from its epoll set, and libmicrohttpd (0.9.75,
+     * still open upstream) aborts the process on the loser's ENOENT — seen 1 in 30 stops under
+     * keep-alive traffic. With poll() the stop reaches each thread through its own channel. Each
+     * thread polls at most connection_limit / http_threads sockets, cheap at these limits. */
+    unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_POLL | MHD_ALLOW_SUSPEND_RESUME |
                      MHD_USE_ERROR_LOG | (v6 ? MHD_USE_IPv6 : 0);
     h->d = MHD_start_daemon(
         flags, 0, NULL, NULL, on_access, h, MHD_OPTION_EXTERNAL_LOGGER, mhd_log, h,

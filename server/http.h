@@ -1,6 +1,6 @@
 /*
  * The HTTP front end on libmicrohttpd (the only module that includes <microhttpd.h>):
- * internal polling thread pool with epoll, suspend/resume, connection / per-IP / memory /
+ * internal polling thread pool with poll(), suspend/resume, connection / per-IP / memory /
  * timeout limits. It turns requests into api_request, runs api_prepare on the headers
  * (early 401/404/413 before any body byte), accumulates bodies within their limits, and
  * dispatches:
