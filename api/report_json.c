@@ -96,6 +96,12 @@ static json_t *model_json(const gm_job *job, const gm_result_info *in)
                             json_string(in->camera_is_perspective ? "perspective" : "affine"));
     if (o && in->model == GM_MODEL_CAMERA)
         json_object_set_new(o, "visible_vertices", json_integer((json_int_t)in->visible));
+    json_t *iso = o ? json_object_get(o, "isometry") : NULL;
+    if (iso) { /* a camera that passed first: the spread is a bound from the fields computed */
+        json_object_set_new(iso, "spread_is_lower_bound",
+                            json_boolean(in->isometry.spread_is_bound));
+        json_object_set_new(iso, "fields", json_integer((json_int_t)in->isometry.fields));
+    }
     return o;
 }
 

@@ -226,47 +226,90 @@ gm_status gm_camera_visibility(const gm_mesh *mesh, const gm_camera *cam, int64_
     return GM_OK;
 }
 
-/* How many of the k vertices pass the occlusion test (and, of those, face the camera). */
-static gm_status count_seen(const gm_mesh *mesh, const gm_camera *cam, int64_t w, int64_t h,
-                            const int64_t *vertices, size_t k, size_t *seen, size_t *facing_n,
-                            gm_error *err)
+/* Occluded from the camera looking the other way (an affine camera with its view negated:
+ * the same projection, depth negated): a triangle covers the projection farther along. */
+static int unoccluded_behind(const view *vw, size_t v)
+{
+    double x = vw->px[2 * v], y = vw->px[2 * v + 1], z = vw->depth[v];
+    if (!(x >= 0 && y >= 0 && x <= (double)vw->w && y <= (double)vw->h) || !isfinite(z))
+        return 0;
+    const uint32_t *t = gm_mesh_triangles(vw->mesh);
+    int64_t bx = (int64_t)fmin((double)(vw->bw - 1), floor(x / vw->cell));
+    int64_t by = (int64_t)fmin((double)(vw->bh - 1), floor(y / vw->cell));
+    size_t bin = (size_t)(by * vw->bw + bx);
+    for (uint32_t q = vw->bin_off[bin]; q < vw->bin_off[bin + 1]; q++) {
+        const uint32_t *c = t + 3 * (size_t)vw->bin_tri[q];
+        if (incident(c, v))
+            continue;
+        double d = depth_at(vw, c, x, y);
+        if (isfinite(d) && d > z + vw->tol)
+            return 0;
+    }
+    return 1;
+}
+
+/* Per constraint vertex, bits: 1 unoccluded, 2 facing (the mesh's winding); 4 and 8 the
+ * same for the camera looking the other way (affine only). One preparation serves both
+ * sides: they share the projection and the bins. */
+enum { SEEN = 1, FACES = 2, SEEN_BEHIND = 4, FACES_BEHIND = 8 };
+
+static gm_status pins_seen(const gm_mesh *mesh, const gm_camera *cam, int64_t w, int64_t h,
+                           const int64_t *vertices, size_t k, uint8_t *state, gm_error *err)
 {
     view vw = {mesh, cam, w, h, NULL, NULL, NULL, 0, 0, 0, NULL, NULL, 0};
     gm_status st = prepare(&vw, err);
-    *seen = *facing_n = 0;
     const double *pos = gm_mesh_positions(mesh);
     for (size_t c = 0; st == GM_OK && c < k; c++) {
         size_t v = (size_t)vertices[c];
-        if (!unoccluded(&vw, v))
-            continue;
-        (*seen)++;
-        *facing_n += (size_t)facing(&vw, vw.normal + 3 * v, pos + 3 * v);
+        const double *n = vw.normal + 3 * v, *x = pos + 3 * v;
+        int f = facing(&vw, n, x);
+        state[c] = (uint8_t)((unoccluded(&vw, v) ? SEEN : 0) | (f ? FACES : 0));
+        if (!cam->perspective) {
+            double d = n[0] * cam->view[0] + n[1] * cam->view[1] + n[2] * cam->view[2];
+            state[c] |= (uint8_t)((unoccluded_behind(&vw, v) ? SEEN_BEHIND : 0) |
+                                  (d < 0 ? FACES_BEHIND : 0));
+        }
     }
     view_free(&vw);
     return st;
 }
 
 gm_status gm_camera_orient(gm_camera *cam, const gm_mesh *mesh, int64_t width, int64_t height,
-                           const int64_t *vertices, size_t k, size_t *hidden, gm_error *err)
+                           const int64_t *vertices, size_t k, size_t *hidden, uint8_t *visible,
+                           gm_error *err)
 {
-    size_t seen = 0, face = 0;
     cam->normals_inward = 0;
-    gm_status st = count_seen(mesh, cam, width, height, vertices, k, &seen, &face, err);
-    if (st == GM_OK && !cam->perspective) {
-        gm_camera other = *cam;
-        for (int a = 0; a < 3; a++)
-            other.view[a] = -cam->view[a];
-        size_t seen2 = 0, face2 = 0;
-        st = count_seen(mesh, &other, width, height, vertices, k, &seen2, &face2, err);
-        if (st == GM_OK && (seen2 > seen || (seen2 == seen && face2 > face))) {
-            *cam = other;
-            seen = seen2, face = face2;
-        }
-    }
-    if (st != GM_OK)
+    uint8_t *state = gmi_malloc_array(k ? k : 1, 1);
+    if (!state)
+        return gmi_error_nomem(err, "visibility");
+    gm_status st = pins_seen(mesh, cam, width, height, vertices, k, state, err);
+    if (st != GM_OK) {
+        gmi_free(state);
         return st;
-    cam->normals_inward = 2 * face < seen;
-    size_t facing_now = cam->normals_inward ? seen - face : face;
-    *hidden = k - facing_now;
+    }
+    size_t seen[2] = {0, 0}, face[2] = {0, 0};
+    for (size_t c = 0; c < k; c++)
+        for (int b = 0; b < 2; b++)
+            if (state[c] & (SEEN << 2 * b)) {
+                seen[b]++;
+                face[b] += (state[c] & (FACES << 2 * b)) != 0;
+            }
+    int behind =
+        !cam->perspective && (seen[1] > seen[0] || (seen[1] == seen[0] && face[1] > face[0]));
+    if (behind)
+        for (int a = 0; a < 3; a++)
+            cam->view[a] = -cam->view[a];
+    int b = behind;
+    cam->normals_inward = 2 * face[b] < seen[b];
+    *hidden = 0;
+    for (size_t c = 0; c < k; c++) {
+        int s = (state[c] >> 2 * b) & 3;
+        int vis = (s & SEEN) && ((s & FACES) != 0) != cam->normals_inward &&
+                  gm_mesh_vertex_in_face(mesh, (size_t)vertices[c]);
+        *hidden += !vis;
+        if (visible)
+            visible[c] = (uint8_t)vis;
+    }
+    gmi_free(state);
     return GM_OK;
 }

@@ -8,6 +8,7 @@
  */
 #include <math.h>
 #include <string.h>
+#include <unistd.h>
 
 #include <geomask/pipeline.h>
 
@@ -179,29 +180,16 @@ gm_status gmi_initial_when_needed(gmi_run *x, gm_error *err)
     return st;
 }
 
-static gm_status geodesics_mesh(gmi_run *x, gm_error *err)
+/* Fields of constraints [fields_done, c1) into fm: from the cache or computed (and cached). */
+static gm_status fields_until(gmi_run *x, size_t c1, gm_error *err)
 {
     const gm_job *job = x->job;
-    gmi_ticker tk;
-    double t0;
-    gm_status st = gmi_stage_begin(x, GM_STAGE_GEODESICS_MESH, &tk, &t0);
-    if (st != GM_OK)
-        return st;
-    gm_geodesic_params gp = job->params.geodesics;
-    gp.threads = job->params.threads;
-    if (job->mesh_surface && gm_geosurface_point_count(job->mesh_surface) == x->nv) {
-        x->mesh_surface = job->mesh_surface;
-        x->r->info.mesh_surface_reused = 1;
-    } else {
-        if ((st = gm_geosurface_from_mesh(job->mesh, &gp, &x->own_mesh_surface, err)) != GM_OK)
-            return st;
-        x->mesh_surface = x->own_mesh_surface;
-    }
-    x->fm = gmi_malloc_array(x->k * x->nv, sizeof *x->fm);
-    gm_geosource *src = gmi_malloc_array(x->k, sizeof *src);
-    size_t *slot = gmi_malloc_array(x->k, sizeof *slot);
+    size_t c0 = x->fields_done, n = c1 - c0;
+    gm_geosource *src = gmi_malloc_array(n ? n : 1, sizeof *src);
+    size_t *slot = gmi_malloc_array(n ? n : 1, sizeof *slot);
     float *tmp = NULL;
-    if (!x->fm || !src || !slot) {
+    gm_status st = GM_OK;
+    if (!src || !slot) {
         st = gmi_error_nomem(err, "mesh distance fields");
         goto done;
     }
@@ -212,7 +200,7 @@ static gm_status geodesics_mesh(gmi_run *x, gm_error *err)
     key.params.threads = 0;
     key.count = x->nv;
     size_t missing = 0;
-    for (size_t c = 0; c < x->k; c++) {
+    for (size_t c = c0; c < c1; c++) {
         key.source_vertex = x->cons[c].vertex;
         if (job->cache && job->cache->load &&
             job->cache->load(job->cache->user, &key, x->fm + c * x->nv)) {
@@ -222,13 +210,13 @@ static gm_status geodesics_mesh(gmi_run *x, gm_error *err)
         src[missing] = (gm_geosource){x->cons[c].vertex, 0, 0};
         slot[missing++] = c;
     }
-    x->r->info.cache_misses = missing;
+    x->r->info.cache_misses += missing;
     if (missing) {
         double tp = gmi_now();
         if ((st = gm_geosurface_prepare(x->mesh_surface, GM_STAGE_GEODESICS_MESH, x->progress,
                                         err)) != GM_OK)
             goto done;
-        x->r->info.geodesics_mesh_prepare_seconds = gmi_now() - tp;
+        x->r->info.geodesics_mesh_prepare_seconds += gmi_now() - tp;
         tmp = gmi_malloc_array(missing * x->nv, sizeof *tmp);
         if (!tmp) {
             st = gmi_error_nomem(err, "mesh distance fields");
@@ -245,12 +233,64 @@ static gm_status geodesics_mesh(gmi_run *x, gm_error *err)
             }
         }
     }
-    st = gmi_stage_end(x, GM_STAGE_GEODESICS_MESH, &tk, t0);
+    x->fields_done = c1;
 done:
     gmi_free(src);
     gmi_free(slot);
     gmi_free(tmp);
     return st;
+}
+
+/* Sources per batch while the camera first waits on the isometry's bound: one per thread
+ * the marcher spreads them over. */
+static size_t field_batch(const gm_job *job)
+{
+    long t = job->params.threads;
+    if (t <= 0)
+        t = sysconf(_SC_NPROCESSORS_ONLN);
+    return t < 1 ? 1 : t > 64 ? 64 : (size_t)t;
+}
+
+/* Stage geodesics_mesh: every constraint's field, or (the camera first, model_choice.c)
+ * only as many as show that the camera runs; *camera = 1 then. */
+static gm_status geodesics_mesh(gmi_run *x, int *camera, gm_error *err)
+{
+    const gm_job *job = x->job;
+    *camera = 0;
+    gmi_ticker tk;
+    double t0;
+    gm_status st = gmi_stage_begin(x, GM_STAGE_GEODESICS_MESH, &tk, &t0);
+    if (st != GM_OK)
+        return st;
+    gm_geodesic_params gp = job->params.geodesics;
+    gp.threads = job->params.threads;
+    if (job->mesh_surface && gm_geosurface_point_count(job->mesh_surface) == x->nv) {
+        x->mesh_surface = job->mesh_surface;
+        x->r->info.mesh_surface_reused = 1;
+    } else {
+        if ((st = gm_geosurface_from_mesh(job->mesh, &gp, &x->own_mesh_surface, err)) != GM_OK)
+            return st;
+        x->mesh_surface = x->own_mesh_surface;
+    }
+    x->fm = gmi_malloc_array(x->k * x->nv, sizeof *x->fm);
+    if (!x->fm)
+        return gmi_error_nomem(err, "mesh distance fields");
+    x->fields_done = 0;
+    double need;
+    if ((st = gmi_camera_first(x, &need, err)) != GM_OK)
+        return st;
+    for (size_t batch = field_batch(job); need >= 0;) {
+        if ((st = gmi_camera_settle(x, x->fields_done, need, camera, err)) != GM_OK)
+            return st;
+        if (*camera || x->fields_done >= x->k)
+            break;
+        size_t c1 = x->fields_done + batch < x->k ? x->fields_done + batch : x->k;
+        if ((st = fields_until(x, c1, err)) != GM_OK)
+            return st;
+    }
+    if (!*camera && (st = fields_until(x, x->k, err)) != GM_OK)
+        return st;
+    return gmi_stage_end(x, GM_STAGE_GEODESICS_MESH, &tk, t0);
 }
 
 /* The final surface (SPEC step 5): the constraints in use (ω) and every vertex with a
@@ -309,10 +349,11 @@ static gm_status deform_final(gmi_run *x, gm_error *err)
 /* Stages geodesics_mesh to matching (SPEC steps 2–4, 2.7), what the matching left kept. */
 static gm_status match_stages(gmi_run *x, gm_error *err)
 {
-    gm_status st;
-    if ((st = geodesics_mesh(x, err)) == GM_OK && (st = gmi_run_outliers(x, err)) == GM_OK &&
-        (st = gmi_run_model_choice(x, err)) == GM_OK &&
-        (st = gmi_initial_when_needed(x, err)) == GM_OK &&
+    int camera = 0;
+    gm_status st = geodesics_mesh(x, &camera, err);
+    if (st == GM_OK && !camera && (st = gmi_run_outliers(x, err)) == GM_OK)
+        st = gmi_run_model_choice(x, err);
+    if (st == GM_OK && (st = gmi_initial_when_needed(x, err)) == GM_OK &&
         (st = gmi_run_geodesics_image(x, err)) == GM_OK && (st = gmi_run_matching(x, err)) == GM_OK)
         st = gmi_kept_matched(x, err);
     return st;
@@ -409,6 +450,7 @@ static gm_status run_stages(const gm_job *job, const gm_progress *progress, gm_r
         gm_grid_stats_get(x.own_grid, &info->grid);
     gmi_free(x.fm);
     gmi_free(x.tri_visible);
+    gmi_free(x.camera_first_visible);
     gmi_free(x.has_data);
     gmi_free(x.fs);
     gmi_free(x.cons);

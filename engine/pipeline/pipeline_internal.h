@@ -92,6 +92,12 @@ typedef struct gmi_run {
     uint8_t *has_data;    /* per vertex: a match or a constraint */
     int initial_deferred; /* the initial surface waits for the model choice (pipeline.c) */
     double iso_scale;     /* mesh units per pixel of the isometric fit */
+    size_t fields_done;   /* mesh distance fields 0 .. fields_done − 1 are in fm */
+    /* the camera first (model_choice.c): the camera that passed on all the user's
+     * constraints, what it sees of them */
+    size_t camera_first_hidden;
+    uint8_t *camera_first_visible; /* per constraint */
+    double camera_first_margin;
 } gmi_run;
 
 /*
@@ -126,6 +132,13 @@ gm_status gmi_run_outliers(gmi_run *x, gm_error *err);
 
 /* Choose the model (model_choice.c): fits, tests, warnings about hidden constraints. */
 gm_status gmi_run_model_choice(gmi_run *x, gm_error *err);
+/* Before the mesh fields: *need < 0 when the full path runs (no camera passes on all the
+ * user's constraints, or the model is neither auto nor camera), else the isometry spread a
+ * bound must reach for the camera to win (0: forced camera). gmi_camera_settle, with the
+ * first `fields` fields in fm: *decided = 1 when the camera runs (the model is chosen, the
+ * outlier check and gmi_run_model_choice are not run). */
+gm_status gmi_camera_first(gmi_run *x, double *need, gm_error *err);
+gm_status gmi_camera_settle(gmi_run *x, size_t fields, double need, int *decided, gm_error *err);
 
 /* Stages geodesics_image and matching, per model (matching.c). */
 gm_status gmi_run_geodesics_image(gmi_run *x, gm_error *err);

@@ -103,10 +103,12 @@ gm_status gm_camera_visibility(const gm_mesh *mesh, const gm_camera *cam, int64_
  * normals) from the constraint vertices, which must be seen: of the two sides, the one
  * from which more of them are unoccluded; then the winding under which most of them face
  * the camera. Perspective cameras only get the winding. `vertices` are the k constraint
- * vertex ids. *hidden receives how many constraint vertices are still not visible.
+ * vertex ids. *hidden receives how many constraint vertices are still not visible;
+ * `visible` (k entries, may be NULL) which are, as gm_camera_visibility would say.
  */
 gm_status gm_camera_orient(gm_camera *cam, const gm_mesh *mesh, int64_t width, int64_t height,
-                           const int64_t *vertices, size_t k, size_t *hidden, gm_error *err);
+                           const int64_t *vertices, size_t k, size_t *hidden, uint8_t *visible,
+                           gm_error *err);
 
 /*
  * The isometric test: r_ab = d_M(v_a, v_b) / |p_a − p_b| over constraint pairs (d_M from
@@ -117,11 +119,27 @@ typedef struct gm_isometry_fit {
     double scale;
     double spread;
     size_t pairs;
+    size_t fields;       /* distance fields the pairs came from (k, or fewer for a bound) */
+    int spread_is_bound; /* spread is a lower bound of the full test's (gm_isometry_bound) */
 } gm_isometry_fit;
 
 /* fm: k × nv distance fields, source-major, from the k constraint vertices. */
 void gm_isometry_fit_pairs(const float *fm, size_t nv, const gm_constraint *c, size_t k,
                            gm_isometry_fit *out);
+
+/*
+ * The same test with only the first `fields` of the k fields computed: the pairs of those
+ * constraints, whose symmetrised distances are the full test's own. `spread` is then a lower
+ * bound of what gm_isometry_fit_pairs gives with all k (each pair adds |log r − log s| ≥ 0
+ * to a mean over at most all the pairs, and the known pairs' sum is least about their
+ * median); NaN below two fields. `scale` is the least-squares factor of the known pairs.
+ * Pairs with one known end are left out: the marcher's two directions differ (measured on
+ * the shared constraint files: mean |log| 0.2–0.6 %, up to 17 % on camelhead), so one
+ * direction alone bounds nothing. fields = k gives gm_isometry_fit_pairs's answer. 0 on
+ * success, −1 out of memory.
+ */
+int gm_isometry_bound(const float *fm, size_t nv, const gm_constraint *c, size_t k, size_t fields,
+                      gm_isometry_fit *out);
 
 #ifdef __cplusplus
 }
