@@ -158,18 +158,17 @@ double gmi_median(double *v, size_t n)
     return 0.5 * (lo + hi);
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 double gmi_percentile(double *v, size_t n, double q)
 {
-    qsort(v, n, sizeof *v, cmp_double);
     double pos = q / 100.0 * (double)(n - 1);
     size_t i = (size_t)pos;
     if (i + 1 >= n)
-        return v[n - 1];
-    return v[i] + (pos - (double)i) * (v[i + 1] - v[i]);
+        i = n - 1;
+    double lo = select_kth(v, n, i);
+    if (i + 1 >= n)
+        return lo;
+    double hi = v[i + 1]; /* after selection, v(i .. n) holds the larger ones */
+    for (size_t k = i + 2; k < n; k++)
+        hi = v[k] < hi ? v[k] : hi;
+    return lo + (pos - (double)i) * (hi - lo);
 }

@@ -26,7 +26,7 @@ void gmi_rotation2(double a, double b, double c, double d, double *co, double *s
 double gmi_median(double *v, size_t n);
 
 /* The q-th percentile (0..100, linear between order statistics as numpy does) of v (n > 0;
- * v is sorted in place). */
+ * v is reordered: two order statistics by selection, O(n), not a sort). */
 double gmi_percentile(double *v, size_t n, double q);
 
 #endif

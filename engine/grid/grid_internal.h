@@ -234,6 +234,7 @@ struct gmi_mg {
     gmi_mg_lv lv[GMI_MG_MAX_LEVELS];
     double *chol; /* coarsest level, dense lower Cholesky factor, row-major */
     int64_t nd;
+    int64_t band;   /* its lower bandwidth: entries further from the diagonal are zero */
     gmi_pool *pool; /* during a solve */
     size_t bytes;
 };

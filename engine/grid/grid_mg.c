@@ -308,9 +308,14 @@ static gm_status coarsest_factor(gmi_mg *m, gm_error *err)
         for (int64_t k = 0; k < i; k++)
             A[i * n + k] = A[k * n + i] = 0.5 * (A[i * n + k] + A[k * n + i]);
     }
+    /* The matrix is banded: a 5 × 5 stencil couples nodes at most 2w + 2 apart in row-major
+     * order, an anchor's cell w + 1. Its factor has the same band (the products outside
+     * it are exact zeros), so the loops skip them: the same bits, w/n of the work. */
+    const int64_t bw = 2 * w + 2;
     for (int64_t j = 0; j < n; j++) {
+        const int64_t k0 = j > bw ? j - bw : 0;
         double s = A[j * n + j];
-        for (int64_t k = 0; k < j; k++)
+        for (int64_t k = k0; k < j; k++)
             s -= A[j * n + k] * A[j * n + k];
         if (!(s > 1e-15 * dmax)) {
             gmi_free(A);
@@ -319,32 +324,33 @@ static gm_status coarsest_factor(gmi_mg *m, gm_error *err)
         }
         double d = sqrt(s);
         A[j * n + j] = d;
-        for (int64_t i = j + 1; i < n; i++) {
+        for (int64_t i = j + 1; i < n && i <= j + bw; i++) {
             double t = A[i * n + j];
-            for (int64_t k = 0; k < j; k++)
+            for (int64_t k = i > bw ? i - bw : 0; k < j; k++)
                 t -= A[i * n + k] * A[j * n + k];
             A[i * n + j] = t / d;
         }
     }
     m->chol = A;
     m->nd = n;
+    m->band = bw;
     m->bytes += (size_t)(n * n) * sizeof *A;
     return GM_OK;
 }
 
 void gmi_mg_dense_solve(const gmi_mg *m, const double *b, double *x)
 {
-    const int64_t n = m->nd;
+    const int64_t n = m->nd, bw = m->band;
     const double *A = m->chol;
     for (int64_t i = 0; i < n; i++) {
         double s = b[i];
-        for (int64_t k = 0; k < i; k++)
+        for (int64_t k = i > bw ? i - bw : 0; k < i; k++)
             s -= A[i * n + k] * x[k];
         x[i] = s / A[i * n + i];
     }
     for (int64_t i = n - 1; i >= 0; i--) {
         double s = x[i];
-        for (int64_t k = i + 1; k < n; k++)
+        for (int64_t k = i + 1; k < n && k <= i + bw; k++)
             s -= A[k * n + i] * x[k];
         x[i] = s / A[i * n + i];
     }

@@ -8,6 +8,7 @@
 
 #include <geomask/metrics.h>
 
+#include "core/dense.h"
 #include "core/internal.h"
 
 void gm_surface_sample(const double *s, int64_t w, int64_t h, double x, double y, double out[3])
@@ -27,22 +28,10 @@ void gm_surface_sample(const double *s, int64_t w, int64_t h, double x, double y
                  fx * fy * p11[c];
 }
 
-static int cmp_double(const void *a, const void *b)
+/* Linear-interpolation percentile (numpy's default) of v[0 .. n), which it reorders. */
+static double percentile(double *v, size_t n, double q)
 {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-/* Linear-interpolation percentile of a sorted array (numpy's default). */
-static double percentile(const double *v, size_t n, double q)
-{
-    if (n == 0)
-        return GMI_NAN;
-    double pos = q / 100.0 * (double)(n - 1);
-    size_t i = (size_t)pos;
-    if (i + 1 >= n)
-        return v[n - 1];
-    return v[i] + (pos - (double)i) * (v[i + 1] - v[i]);
+    return n ? gmi_percentile(v, n, q) : GMI_NAN;
 }
 
 static int cmp_i64(const void *a, const void *b)
@@ -128,7 +117,6 @@ static gm_status crack_metric(const gm_metrics_input *in, const double *px, cons
             q[nq++] = lu / l3;
     }
     m->edges_measured = (int64_t)nq;
-    qsort(q, nq, sizeof *q, cmp_double);
     double med = percentile(q, nq, 50);
     size_t long_n = 0;
     for (size_t i = 0; i < nq; i++)
@@ -188,7 +176,6 @@ static gm_status triangle_metrics(const gm_metrics_input *in, const double *px, 
     m->triangles_measured = (int64_t)n;
     m->uv_flipped = n ? (double)(pos_n >= neg_n ? neg_n : pos_n) / (double)n : GMI_NAN;
     m->uv_degenerate = n ? (double)degen / (double)n : GMI_NAN;
-    qsort(ratio, nr, sizeof *ratio, cmp_double);
     double s = 0;
     for (size_t i = 0; i < nr; i++)
         s += ratio[i];
@@ -200,7 +187,6 @@ static gm_status triangle_metrics(const gm_metrics_input *in, const double *px, 
     for (size_t i = 0; i < na; i++)
         if (isfinite(ratio[i]))
             ratio[m2++] = ratio[i];
-    qsort(ratio, m2, sizeof *ratio, cmp_double);
     m->area_p5 = percentile(ratio, m2, 5);
     m->area_p95 = percentile(ratio, m2, 95);
     gmi_free(ratio), gmi_free(a3), gmi_free(au);
@@ -254,7 +240,6 @@ gm_status gm_metrics_compute(const gm_metrics_input *in, gm_metrics *m, gm_error
     m->coverage = m->vertices_in_faces
                       ? (double)(m->matched + (int64_t)in->k) / (double)m->vertices_in_faces
                       : GMI_NAN;
-    qsort(fit, nfit, sizeof *fit, cmp_double);
     double s = 0;
     for (size_t i = 0; i < nfit; i++)
         s += fit[i];

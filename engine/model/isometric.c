@@ -52,9 +52,12 @@ static int cmp_double(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-int gm_isometry_bound(const float *fm, size_t nv, const gm_constraint *c, size_t k, size_t fields,
-                      gm_isometry_fit *out)
+int gm_isometry_bound(const float *fm, size_t nv, const gm_constraint *c, size_t k,
+                      const uint8_t *known, gm_isometry_fit *out)
 {
+    size_t fields = 0;
+    for (size_t a = 0; a < k; a++)
+        fields += known[a] != 0;
     if (fields >= k) {
         gm_isometry_fit_pairs(fm, nv, c, k, out);
         return 0;
@@ -70,7 +73,7 @@ int gm_isometry_bound(const float *fm, size_t nv, const gm_constraint *c, size_t
             if (!(di > 0))
                 continue;
             all++; /* the full test's mean divides by at most this many pairs */
-            if (b >= fields)
+            if (!known[a] || !known[b])
                 continue;
             double dm = 0.5 * ((double)fm[a * nv + (size_t)c[b].vertex] +
                                (double)fm[b * nv + (size_t)c[a].vertex]);

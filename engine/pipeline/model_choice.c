@@ -182,7 +182,8 @@ gm_status gmi_run_model_choice(gmi_run *x, gm_error *err)
  * The camera first (auto or camera, before the mesh fields): a camera that passes on all
  * the user's constraints needs no mesh distance fields, and the isometry can take its
  * place only if its spread is further inside its threshold. So the fields are computed a
- * batch at a time only until gm_isometry_bound shows the spread at least
+ * batch at a time (the cached ones first: they cost nothing) only until gm_isometry_bound
+ * shows the spread at least
  * threshold × min(1, camera margin) (gmi_camera_settle): none for a forced camera; on the
  * shared photo files (camera margins ≈ 0.002) two batches of two, the first pair giving
  * no spread yet; a photo picked with 0.6 px of noise (margin 0.8) 8 of 16. Measured on
@@ -213,14 +214,17 @@ gm_status gmi_camera_first(gmi_run *x, double *need, gm_error *err)
     return GM_OK;
 }
 
-gm_status gmi_camera_settle(gmi_run *x, size_t fields, double need, int *decided, gm_error *err)
+gm_status gmi_camera_settle(gmi_run *x, double need, int *decided, gm_error *err)
 {
     gm_result_info *in = &x->r->info;
     *decided = 0;
+    size_t fields = 0;
+    for (size_t c = 0; c < x->k; c++)
+        fields += x->fm_known[c] != 0;
     if (fields >= x->k) /* all fields known: the full test decides (gmi_run_model_choice) */
         return GM_OK;
     double t0 = gmi_now();
-    if (gm_isometry_bound(x->fm, x->nv, x->cons, x->k, fields, &in->isometry))
+    if (gm_isometry_bound(x->fm, x->nv, x->cons, x->k, x->fm_known, &in->isometry))
         return gmi_error_nomem(err, "model choice");
     x->iso_scale = in->isometry.scale;
     if (need > 0 && !(in->isometry.spread >= need)) {

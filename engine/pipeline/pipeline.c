@@ -180,11 +180,11 @@ gm_status gmi_initial_when_needed(gmi_run *x, gm_error *err)
     return st;
 }
 
-/* Fields of constraints [fields_done, c1) into fm: from the cache or computed (and cached). */
-static gm_status fields_until(gmi_run *x, size_t c1, gm_error *err)
+/* The fields of constraints list[0 .. n) into fm, from the cache or computed (and cached);
+ * each one marked known. With compute = 0, only those the cache has. */
+static gm_status fields_for(gmi_run *x, const size_t *list, size_t n, int compute, gm_error *err)
 {
     const gm_job *job = x->job;
-    size_t c0 = x->fields_done, n = c1 - c0;
     gm_geosource *src = gmi_malloc_array(n ? n : 1, sizeof *src);
     size_t *slot = gmi_malloc_array(n ? n : 1, sizeof *slot);
     float *tmp = NULL;
@@ -200,45 +200,58 @@ static gm_status fields_until(gmi_run *x, size_t c1, gm_error *err)
     key.params.threads = 0;
     key.count = x->nv;
     size_t missing = 0;
-    for (size_t c = c0; c < c1; c++) {
+    for (size_t i = 0; i < n; i++) {
+        size_t c = list[i];
         key.source_vertex = x->cons[c].vertex;
-        if (job->cache && job->cache->load &&
+        if (job->cache && job->cache->load && !x->fm_probed[c] &&
             job->cache->load(job->cache->user, &key, x->fm + c * x->nv)) {
             x->r->info.cache_hits++;
+            x->fm_known[c] = 1;
             continue;
         }
+        x->fm_probed[c] = 1; /* one lookup each: a miss is not asked again (nor counted) */
         src[missing] = (gm_geosource){x->cons[c].vertex, 0, 0};
         slot[missing++] = c;
     }
+    if (!compute || !missing)
+        goto done;
     x->r->info.cache_misses += missing;
-    if (missing) {
-        double tp = gmi_now();
-        if ((st = gm_geosurface_prepare(x->mesh_surface, GM_STAGE_GEODESICS_MESH, x->progress,
-                                        err)) != GM_OK)
-            goto done;
-        x->r->info.geodesics_mesh_prepare_seconds += gmi_now() - tp;
-        tmp = gmi_malloc_array(missing * x->nv, sizeof *tmp);
-        if (!tmp) {
-            st = gmi_error_nomem(err, "mesh distance fields");
-            goto done;
-        }
-        if ((st = gm_geodesics_compute(x->mesh_surface, src, missing, tmp, GM_STAGE_GEODESICS_MESH,
-                                       x->progress, err)) != GM_OK)
-            goto done;
-        for (size_t m = 0; m < missing; m++) {
-            memcpy(x->fm + slot[m] * x->nv, tmp + m * x->nv, x->nv * sizeof *tmp);
-            if (job->cache && job->cache->store) {
-                key.source_vertex = src[m].vertex;
-                job->cache->store(job->cache->user, &key, tmp + m * x->nv);
-            }
+    double tp = gmi_now();
+    if ((st = gm_geosurface_prepare(x->mesh_surface, GM_STAGE_GEODESICS_MESH, x->progress, err)) !=
+        GM_OK)
+        goto done;
+    x->r->info.geodesics_mesh_prepare_seconds += gmi_now() - tp;
+    tmp = gmi_malloc_array(missing * x->nv, sizeof *tmp);
+    if (!tmp) {
+        st = gmi_error_nomem(err, "mesh distance fields");
+        goto done;
+    }
+    if ((st = gm_geodesics_compute(x->mesh_surface, src, missing, tmp, GM_STAGE_GEODESICS_MESH,
+                                   x->progress, err)) != GM_OK)
+        goto done;
+    for (size_t m = 0; m < missing; m++) {
+        memcpy(x->fm + slot[m] * x->nv, tmp + m * x->nv, x->nv * sizeof *tmp);
+        x->fm_known[slot[m]] = 1;
+        if (job->cache && job->cache->store) {
+            key.source_vertex = src[m].vertex;
+            job->cache->store(job->cache->user, &key, tmp + m * x->nv);
         }
     }
-    x->fields_done = c1;
 done:
     gmi_free(src);
     gmi_free(slot);
     gmi_free(tmp);
     return st;
+}
+
+/* Up to `most` constraints whose field is not known yet, in order, into list; how many. */
+static size_t unknown_fields(const gmi_run *x, size_t most, size_t *list)
+{
+    size_t n = 0;
+    for (size_t c = 0; c < x->k && n < most; c++)
+        if (!x->fm_known[c])
+            list[n++] = c;
+    return n;
 }
 
 /* Sources per batch while the camera first waits on the isometry's bound: one per thread
@@ -273,22 +286,30 @@ static gm_status geodesics_mesh(gmi_run *x, int *camera, gm_error *err)
         x->mesh_surface = x->own_mesh_surface;
     }
     x->fm = gmi_malloc_array(x->k * x->nv, sizeof *x->fm);
-    if (!x->fm)
+    x->fm_known = gmi_calloc(x->k ? x->k : 1, 1);
+    x->fm_probed = gmi_calloc(x->k ? x->k : 1, 1);
+    size_t *list = gmi_malloc_array(x->k ? x->k : 1, sizeof *list);
+    if (!x->fm || !x->fm_known || !x->fm_probed || !list) {
+        gmi_free(list);
         return gmi_error_nomem(err, "mesh distance fields");
-    x->fields_done = 0;
-    double need;
-    if ((st = gmi_camera_first(x, &need, err)) != GM_OK)
-        return st;
-    for (size_t batch = field_batch(job); need >= 0;) {
-        if ((st = gmi_camera_settle(x, x->fields_done, need, camera, err)) != GM_OK)
-            return st;
-        if (*camera || x->fields_done >= x->k)
-            break;
-        size_t c1 = x->fields_done + batch < x->k ? x->fields_done + batch : x->k;
-        if ((st = fields_until(x, c1, err)) != GM_OK)
-            return st;
     }
-    if (!*camera && (st = fields_until(x, x->k, err)) != GM_OK)
+    double need;
+    st = gmi_camera_first(x, &need, err);
+    /* the camera first: the fields the cache has cost nothing, then a batch at a time */
+    if (st == GM_OK && need > 0)
+        st = fields_for(x, list, unknown_fields(x, x->k, list), 0, err);
+    for (size_t batch = field_batch(job); st == GM_OK && need >= 0;) {
+        if ((st = gmi_camera_settle(x, need, camera, err)) != GM_OK || *camera)
+            break;
+        size_t n = unknown_fields(x, batch, list);
+        if (!n)
+            break;
+        st = fields_for(x, list, n, 1, err);
+    }
+    if (st == GM_OK && !*camera)
+        st = fields_for(x, list, unknown_fields(x, x->k, list), 1, err);
+    gmi_free(list);
+    if (st != GM_OK)
         return st;
     return gmi_stage_end(x, GM_STAGE_GEODESICS_MESH, &tk, t0);
 }
@@ -451,6 +472,8 @@ static gm_status run_stages(const gm_job *job, const gm_progress *progress, gm_r
     gmi_free(x.fm);
     gmi_free(x.tri_visible);
     gmi_free(x.camera_first_visible);
+    gmi_free(x.fm_known);
+    gmi_free(x.fm_probed);
     gmi_free(x.has_data);
     gmi_free(x.fs);
     gmi_free(x.cons);

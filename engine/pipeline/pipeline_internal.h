@@ -92,7 +92,8 @@ typedef struct gmi_run {
     uint8_t *has_data;    /* per vertex: a match or a constraint */
     int initial_deferred; /* the initial surface waits for the model choice (pipeline.c) */
     double iso_scale;     /* mesh units per pixel of the isometric fit */
-    size_t fields_done;   /* mesh distance fields 0 .. fields_done − 1 are in fm */
+    uint8_t *fm_known;    /* per constraint: its mesh distance field is in fm */
+    uint8_t *fm_probed;   /* per constraint: the cache was asked for it and had none */
     /* the camera first (model_choice.c): the camera that passed on all the user's
      * constraints, what it sees of them */
     size_t camera_first_hidden;
@@ -135,10 +136,10 @@ gm_status gmi_run_model_choice(gmi_run *x, gm_error *err);
 /* Before the mesh fields: *need < 0 when the full path runs (no camera passes on all the
  * user's constraints, or the model is neither auto nor camera), else the isometry spread a
  * bound must reach for the camera to win (0: forced camera). gmi_camera_settle, with the
- * first `fields` fields in fm: *decided = 1 when the camera runs (the model is chosen, the
+ * fields x->fm_known marks: *decided = 1 when the camera runs (the model is chosen, the
  * outlier check and gmi_run_model_choice are not run). */
 gm_status gmi_camera_first(gmi_run *x, double *need, gm_error *err);
-gm_status gmi_camera_settle(gmi_run *x, size_t fields, double need, int *decided, gm_error *err);
+gm_status gmi_camera_settle(gmi_run *x, double need, int *decided, gm_error *err);
 
 /* Stages geodesics_image and matching, per model (matching.c). */
 gm_status gmi_run_geodesics_image(gmi_run *x, gm_error *err);

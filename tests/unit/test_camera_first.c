@@ -2,12 +2,13 @@
  * The camera first (SPEC section 2.7, model auto): when a camera passes on all the user's
  * constraints, the mesh distance fields are computed only until the isometry's spread is
  * bounded below past the camera's margin. Known answers: gm_isometry_bound never exceeds the
- * full test's spread (random asymmetric fields, every count of fields) and equals it with
+ * full test's spread (random asymmetric fields, random subsets known) and equals it with
  * all fields; on photos of a sphere (exact picks and picks with 0.6 px of noise) auto
  * runs the camera from fewer fields than constraints, makes the decision the full test
  * makes with every field, and its texture and surfaces are the forced camera's bit for bit
- * (which computes no field); on the developable cylinder (no camera passes) every field is
- * computed and the isometry's spread is exact.
+ * (which computes no field); fields a cache holds are used before any is computed; on the
+ * developable cylinder (no camera passes) every field is computed and the isometry's spread
+ * is exact.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -37,18 +38,28 @@ static void test_bound_random(void)
         gm_isometry_fit_pairs(fm, NV, c, K, &full);
         CHECK_EQ_INT(full.fields, K);
         CHECK(!full.spread_is_bound);
-        for (size_t f = 0; f < 2; f++) { /* no pair of known fields yet */
-            CHECK(gm_isometry_bound(fm, NV, c, K, f, &b) == 0);
-            CHECK(isnan(b.spread) && b.fields == f && b.pairs == 0);
-        }
-        for (size_t f = 2; f < K; f++) {
-            CHECK(gm_isometry_bound(fm, NV, c, K, f, &b) == 0);
-            CHECK(b.spread_is_bound && b.fields == f);
-            CHECK_MSG(b.spread <= full.spread * (1 + 1e-12), "fields %zu: %g > %g", f, b.spread,
+        uint8_t known[K];
+        memset(known, 0, sizeof known);
+        CHECK(gm_isometry_bound(fm, NV, c, K, known, &b) == 0);
+        CHECK(isnan(b.spread) && b.fields == 0 && b.pairs == 0);
+        for (int sub = 0; sub < 40; sub++) { /* random subsets of known fields */
+            size_t f = 0;
+            for (size_t a = 0; a < K; a++)
+                f += known[a] = (uint8_t)(rand() % 2);
+            if (f == K)
+                continue;
+            CHECK(gm_isometry_bound(fm, NV, c, K, known, &b) == 0);
+            CHECK(b.spread_is_bound && b.fields == f && b.pairs == f * (f - 1) / 2);
+            if (f < 2) {
+                CHECK(isnan(b.spread)); /* no pair of known fields yet */
+                continue;
+            }
+            CHECK_MSG(b.spread <= full.spread * (1 + 1e-12), "%zu fields: %g > %g", f, b.spread,
                       full.spread);
             CHECK(f < 3 || b.spread > 0); /* one pair sits on its own median */
         }
-        CHECK(gm_isometry_bound(fm, NV, c, K, K, &b) == 0);
+        memset(known, 1, sizeof known);
+        CHECK(gm_isometry_bound(fm, NV, c, K, known, &b) == 0);
         CHECK(b.spread == full.spread && b.scale == full.scale && !b.spread_is_bound);
     }
 }
@@ -78,6 +89,54 @@ static void photo_free(photo_case *pc)
 {
     gmt_photo_free(&pc->photo);
     gm_mesh_free(pc->mesh);
+}
+
+/* A field cache in memory: up to 32 fields by source vertex. */
+typedef struct mem_cache {
+    int64_t vertex[32];
+    float *field[32];
+    size_t n, count;
+} mem_cache;
+
+static int mc_load(void *user, const gm_geofield_header *key, float *field)
+{
+    mem_cache *m = user;
+    for (size_t i = 0; i < m->n; i++)
+        if (m->vertex[i] == key->source_vertex) {
+            memcpy(field, m->field[i], key->count * sizeof *field);
+            return 1;
+        }
+    return 0;
+}
+
+static void mc_store(void *user, const gm_geofield_header *key, const float *field)
+{
+    mem_cache *m = user;
+    if (m->n == 32 || !(m->field[m->n] = malloc(key->count * sizeof *field)))
+        return;
+    memcpy(m->field[m->n], field, key->count * sizeof *field);
+    m->vertex[m->n++] = key->source_vertex;
+}
+
+static gm_result *run_cached(const photo_case *pc, gm_model model, const gm_constraint *cons,
+                             mem_cache *mc)
+{
+    gm_job j;
+    memset(&j, 0, sizeof j);
+    j.mesh = pc->mesh;
+    j.image = pc->photo.image;
+    j.constraints = cons;
+    j.k = pc->k;
+    gm_params_init(&j.params);
+    j.params.threads = 2;
+    j.params.model = model;
+    gm_field_cache cache = {mc, mc_load, mc_store};
+    if (mc)
+        j.cache = &cache;
+    gm_result *r = NULL;
+    gm_error e;
+    CHECK_OK(gm_pipeline_run(&j, NULL, &r, &e), &e);
+    return r;
 }
 
 static gm_result *run(const photo_case *pc, gm_model model)
@@ -177,6 +236,35 @@ static void test_photo_noisy(void)
     check_photo(0.6);
 }
 
+/* Fields the cache holds are used before any is computed: the same pins in reverse order
+ * put the cached ones last, and the second job computes none. */
+static void test_cached_fields_first(void)
+{
+    photo_case pc;
+    CHECK(photo_make(0.0, &pc) == 0);
+    mem_cache mc;
+    memset(&mc, 0, sizeof mc);
+    gm_constraint rev[24];
+    for (size_t c = 0; c < pc.k; c++)
+        rev[c] = pc.cons[pc.k - 1 - c];
+    gm_result *a = run_cached(&pc, GM_MODEL_AUTO, pc.cons, &mc);
+    gm_result *b = a ? run_cached(&pc, GM_MODEL_AUTO, rev, &mc) : NULL;
+    if (a && b) {
+        const gm_result_info *ia = gm_result_info_get(a), *ib = gm_result_info_get(b);
+        CHECK_EQ_INT(ia->model, GM_MODEL_CAMERA);
+        CHECK_EQ_INT(ib->model, GM_MODEL_CAMERA);
+        CHECK_EQ_INT(ia->cache_misses, ia->isometry.fields);
+        CHECK_EQ_INT(ib->cache_misses, 0);
+        CHECK_EQ_INT(ib->cache_hits, ia->isometry.fields);
+        CHECK(ib->isometry.spread == ia->isometry.spread); /* the same pairs */
+    }
+    gm_result_free(a);
+    gm_result_free(b);
+    for (size_t i = 0; i < mc.n; i++)
+        free(mc.field[i]);
+    photo_free(&pc);
+}
+
 /* No camera passes on an isometric wrap: every field, the exact spread, the isometry. */
 static void test_cylinder_full(void)
 {
@@ -199,4 +287,4 @@ static void test_cylinder_full(void)
 }
 
 GMT_MAIN(GMT_CASE(test_bound_random), GMT_CASE(test_photo_exact), GMT_CASE(test_photo_noisy),
-         GMT_CASE(test_cylinder_full))
+         GMT_CASE(test_cached_fields_first), GMT_CASE(test_cylinder_full))

@@ -1,6 +1,11 @@
-/* Status names, error buffers, progress ticking, the membuf sink, allocator hooks. */
+/* Status names, error buffers, progress ticking, the membuf sink, allocator hooks, order
+ * statistics (percentile and median by selection against a sort). */
+#include <stdlib.h>
+#include <string.h>
+
 #include <geomask/geomask.h>
 
+#include "core/dense.h"
 #include "core/internal.h"
 #include "harness.h"
 
@@ -110,7 +115,47 @@ static void test_system_info_reports_openblas(void)
     CHECK_MSG(si.blas_is_openblas, "dgemm_ comes from %s (%s)", si.blas_library, si.blas);
 }
 
+static int cmp_d(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* numpy's linear percentile of a sorted array: the reference */
+static double sorted_percentile(const double *v, size_t n, double q)
+{
+    double pos = q / 100.0 * (double)(n - 1);
+    size_t i = (size_t)pos;
+    return i + 1 >= n ? v[n - 1] : v[i] + (pos - (double)i) * (v[i + 1] - v[i]);
+}
+
+static void test_percentile_and_median_against_a_sort(void)
+{
+    static const double qs[] = {0, 5, 37.5, 50, 95, 99.9, 100};
+    double v[301], w[301], ref[301];
+    srand(3);
+    for (int trial = 0; trial < 200; trial++) {
+        size_t n = 1 + (size_t)(rand() % 300);
+        int levels = trial % 3 == 0 ? 4 : 100000; /* many ties, or few */
+        for (size_t i = 0; i < n; i++)
+            v[i] = (double)(rand() % levels) / 7.0;
+        memcpy(ref, v, n * sizeof *v);
+        qsort(ref, n, sizeof *ref, cmp_d);
+        for (size_t k = 0; k < sizeof qs / sizeof *qs; k++) {
+            memcpy(w, v, n * sizeof *v);
+            double got = gmi_percentile(w, n, qs[k]), want = sorted_percentile(ref, n, qs[k]);
+            CHECK_MSG(got == want, "n %zu q %g: %.17g, sorted %.17g", n, qs[k], got, want);
+            qsort(w, n, sizeof *w, cmp_d); /* reordered, nothing lost */
+            CHECK(memcmp(w, ref, n * sizeof *w) == 0);
+        }
+        memcpy(w, v, n * sizeof *v);
+        double med = n % 2 ? ref[n / 2] : 0.5 * (ref[n / 2 - 1] + ref[n / 2]);
+        CHECK(gmi_median(w, n) == med);
+    }
+}
+
 GMT_MAIN(GMT_CASE(test_status_names_cover_every_value),
          GMT_CASE(test_error_helpers_fill_line_and_element), GMT_CASE(test_stage_names),
          GMT_CASE(test_ticker_rate_limits_and_cancels), GMT_CASE(test_membuf_grows),
-         GMT_CASE(test_fault_loop_on_membuf), GMT_CASE(test_system_info_reports_openblas))
+         GMT_CASE(test_fault_loop_on_membuf), GMT_CASE(test_system_info_reports_openblas),
+         GMT_CASE(test_percentile_and_median_against_a_sort))

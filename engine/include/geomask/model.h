@@ -128,18 +128,19 @@ void gm_isometry_fit_pairs(const float *fm, size_t nv, const gm_constraint *c, s
                            gm_isometry_fit *out);
 
 /*
- * The same test with only the first `fields` of the k fields computed: the pairs of those
- * constraints, whose symmetrised distances are the full test's own. `spread` is then a lower
+ * The same test with only some of the k fields known (known[a] != 0: row a of fm holds
+ * constraint a's field): the pairs of those constraints, whose symmetrised distances are
+ * the full test's own. `spread` is then a lower
  * bound of what gm_isometry_fit_pairs gives with all k (each pair adds |log r − log s| ≥ 0
  * to a mean over at most all the pairs, and the known pairs' sum is least about their
  * median); NaN below two fields. `scale` is the least-squares factor of the known pairs.
  * Pairs with one known end are left out: the marcher's two directions differ (measured on
  * the shared constraint files: mean |log| 0.2–0.6 %, up to 17 % on camelhead), so one
- * direction alone bounds nothing. fields = k gives gm_isometry_fit_pairs's answer. 0 on
+ * direction alone bounds nothing. All k known gives gm_isometry_fit_pairs's answer. 0 on
  * success, −1 out of memory.
  */
-int gm_isometry_bound(const float *fm, size_t nv, const gm_constraint *c, size_t k, size_t fields,
-                      gm_isometry_fit *out);
+int gm_isometry_bound(const float *fm, size_t nv, const gm_constraint *c, size_t k,
+                      const uint8_t *known, gm_isometry_fit *out);
 
 #ifdef __cplusplus
 }
