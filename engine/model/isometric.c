@@ -46,14 +46,51 @@ void gm_isometry_fit_pairs(const float *fm, size_t nv, const gm_constraint *c, s
     out->spread = n ? spread / (double)n : (double)NAN;
 }
 
-static int cmp_double(const void *a, const void *b)
+/* A lower bound on a pair's log ratio where its mesh distance is not known: the chord (or,
+ * with one field known, the mean of that field's value and the chord, as the full test
+ * symmetrises), a hair shorter for the fields' float rounding. */
+#define CHORD_SLACK 1e-6
+
+typedef struct bound_term {
+    double v;
+    int exact; /* |v − t| (a known pair) or max(0, v − t) (a pair bounded below) */
+} bound_term;
+
+static int cmp_term(const void *a, const void *b)
 {
-    double x = *(const double *)a, y = *(const double *)b;
+    double x = ((const bound_term *)a)->v, y = ((const bound_term *)b)->v;
     return (x > y) - (x < y);
 }
 
+/* min over t of Σ_exact |v − t| + Σ_below max(0, v − t): convex and piecewise linear, so
+ * the least value is at one of the v (sorted here), found in one sweep. 0 without exact
+ * terms (t → ∞). */
+static double min_over_t(bound_term *tm, size_t m)
+{
+    size_t exact = 0;
+    for (size_t i = 0; i < m; i++)
+        exact += (size_t)tm[i].exact;
+    if (!exact)
+        return 0;
+    qsort(tm, m, sizeof *tm, cmp_term);
+    double t = tm[0].v, g = 0;
+    for (size_t i = 0; i < m; i++)
+        g += tm[i].exact ? fabs(tm[i].v - t) : fmax(0.0, tm[i].v - t);
+    double best = g;
+    /* the slope on (v_i, v_{i+1}): +1 per exact term at or below v_i, −1 per term of either
+     * kind above it (a bounded term below t is 0 and flat) */
+    size_t below_exact = 0;
+    for (size_t i = 0; i + 1 < m; i++) {
+        below_exact += (size_t)tm[i].exact;
+        double slope = (double)below_exact - (double)(m - i - 1);
+        g += slope * (tm[i + 1].v - tm[i].v);
+        best = fmin(best, g);
+    }
+    return fmax(best, 0.0);
+}
+
 int gm_isometry_bound(const float *fm, size_t nv, const gm_constraint *c, size_t k,
-                      const uint8_t *known, gm_isometry_fit *out)
+                      const uint8_t *known, const double *pos, gm_isometry_fit *out)
 {
     size_t fields = 0;
     for (size_t a = 0; a < k; a++)
@@ -62,44 +99,63 @@ int gm_isometry_bound(const float *fm, size_t nv, const gm_constraint *c, size_t
         gm_isometry_fit_pairs(fm, nv, c, k, out);
         return 0;
     }
-    double *u = gmi_malloc_array(fields * fields + 1, sizeof *u);
-    if (!u)
+    /* chords bound the unknown pairs only when they are finite: a known field that reaches
+     * every constraint vertex puts all of them on one component */
+    int one_component = 0;
+    for (size_t a = 0; a < k && pos && !one_component; a++) {
+        if (!known[a])
+            continue;
+        one_component = 1;
+        for (size_t b = 0; b < k; b++)
+            one_component &= isfinite(fm[a * nv + (size_t)c[b].vertex]) != 0;
+    }
+    bound_term *tm = gmi_malloc_array(k * (k - 1) / 2 + 1, sizeof *tm);
+    if (!tm)
         return -1;
     double sdi = 0, sii = 0;
-    size_t n = 0, all = 0, inf = 0;
+    size_t n = 0, m = 0, all = 0, inf = 0;
     for (size_t a = 0; a < k; a++)
         for (size_t b = a + 1; b < k; b++) {
             double di = hypot(c[a].x - c[b].x, c[a].y - c[b].y);
             if (!(di > 0))
                 continue;
             all++; /* the full test's mean divides by at most this many pairs */
-            if (!known[a] || !known[b])
+            if (!known[a] || !known[b]) {
+                if (!one_component)
+                    continue;
+                const double *p = pos + 3 * (size_t)c[a].vertex, *q = pos + 3 * (size_t)c[b].vertex;
+                double ch = (1.0 - CHORD_SLACK) *
+                            sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) +
+                                 (p[2] - q[2]) * (p[2] - q[2]));
+                double lo = ch;
+                if (known[a] || known[b]) {
+                    double x = known[a] ? (double)fm[a * nv + (size_t)c[b].vertex]
+                                        : (double)fm[b * nv + (size_t)c[a].vertex];
+                    lo = 0.5 * (fmax(x, ch) + ch);
+                }
+                if (lo > 0)
+                    tm[m++] = (bound_term){log(lo / di), 0};
                 continue;
+            }
             double dm = 0.5 * ((double)fm[a * nv + (size_t)c[b].vertex] +
                                (double)fm[b * nv + (size_t)c[a].vertex]);
             if (!isfinite(dm))
                 continue;
             sdi += dm * di;
             sii += di * di;
-            if (dm > 0)
-                u[n++] = log(dm / di);
-            else
+            if (dm > 0) {
+                tm[m++] = (bound_term){log(dm / di), 1};
+                n++;
+            } else {
                 inf++;
+            }
         }
     out->pairs = n + inf;
     out->fields = fields;
     out->spread_is_bound = 1;
     out->scale = sii > 0 ? sdi / sii : (double)NAN;
-    double sum = 0;
-    if (inf) {
-        sum = (double)INFINITY;
-    } else if (n) {
-        qsort(u, n, sizeof *u, cmp_double);
-        double med = u[n / 2];
-        for (size_t i = 0; i < n; i++)
-            sum += fabs(u[i] - med);
-    }
+    double sum = inf ? (double)INFINITY : min_over_t(tm, m);
     out->spread = all && fields >= 2 ? sum / (double)all : (double)NAN;
-    gmi_free(u);
+    gmi_free(tm);
     return 0;
 }

@@ -183,13 +183,13 @@ gm_status gmi_run_model_choice(gmi_run *x, gm_error *err)
  * the user's constraints needs no mesh distance fields, and the isometry can take its
  * place only if its spread is further inside its threshold. So the fields are computed a
  * batch at a time (the cached ones first: they cost nothing) only until gm_isometry_bound
- * shows the spread at least
- * threshold × min(1, camera margin) (gmi_camera_settle): none for a forced camera; on the
- * shared photo files (camera margins ≈ 0.002) two batches of two, the first pair giving
- * no spread yet; a photo picked with 0.6 px of noise (margin 0.8) 8 of 16. Measured on
- * nefertiti 200K, k = 24: the stage's fields 3.96 s → 1.08 s, every artifact the same
- * bytes. The outlier check (mesh distances between constraints) is not run: a constraint
- * the camera explains is in its place, and one it cannot see is named as before.
+ * shows the spread at least threshold × min(1, camera margin) (gmi_camera_settle): none
+ * for a forced camera; on the shared photo files (camera margins ≈ 0.002) one batch of
+ * two, the chords bounding the other pairs; a photo picked with 0.6 px of noise (margin
+ * 0.8) 4 of 16. Measured on nefertiti 200K, k = 24: the stage 3.96 s → 0.50 s, every
+ * artifact the same bytes. The outlier check (mesh distances between constraints) is not
+ * run: a constraint the camera explains is in its place, and one it cannot see is named
+ * as before.
  */
 gm_status gmi_camera_first(gmi_run *x, double *need, gm_error *err)
 {
@@ -224,7 +224,11 @@ gm_status gmi_camera_settle(gmi_run *x, double need, int *decided, gm_error *err
     if (fields >= x->k) /* all fields known: the full test decides (gmi_run_model_choice) */
         return GM_OK;
     double t0 = gmi_now();
-    if (gm_isometry_bound(x->fm, x->nv, x->cons, x->k, x->fm_known, &in->isometry))
+    const gm_job *job = x->job;
+    const double *pos = job->params.geodesics.method == GM_GEODESICS_FMM
+                            ? gm_mesh_positions(job->mesh)
+                            : NULL; /* the heat method may cut below a chord */
+    if (gm_isometry_bound(x->fm, x->nv, x->cons, x->k, x->fm_known, pos, &in->isometry))
         return gmi_error_nomem(err, "model choice");
     x->iso_scale = in->isometry.scale;
     if (need > 0 && !(in->isometry.spread >= need)) {

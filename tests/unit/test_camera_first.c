@@ -2,13 +2,13 @@
  * The camera first (SPEC section 2.7, model auto): when a camera passes on all the user's
  * constraints, the mesh distance fields are computed only until the isometry's spread is
  * bounded below past the camera's margin. Known answers: gm_isometry_bound never exceeds the
- * full test's spread (random asymmetric fields, random subsets known) and equals it with
- * all fields; on photos of a sphere (exact picks and picks with 0.6 px of noise) auto
- * runs the camera from fewer fields than constraints, makes the decision the full test
- * makes with every field, and its texture and surfaces are the forced camera's bit for bit
- * (which computes no field); fields a cache holds are used before any is computed; on the
- * developable cylinder (no camera passes) every field is computed and the isometry's spread
- * is exact.
+ * full test's spread (random asymmetric fields without chords; a sphere's marcher fields
+ * with chords; random subsets known) and equals it with all fields; on photos of a sphere (exact
+ * picks and picks with 0.6 px of noise) auto runs the camera from fewer fields than constraints,
+ * makes the decision the full test makes with every field, and its texture and surfaces are the
+ * forced camera's bit for bit (which computes no field); fields a cache holds are used before any
+ * is computed; on the developable cylinder (no camera passes) every field is computed and the
+ * isometry's spread is exact.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -40,7 +40,7 @@ static void test_bound_random(void)
         CHECK(!full.spread_is_bound);
         uint8_t known[K];
         memset(known, 0, sizeof known);
-        CHECK(gm_isometry_bound(fm, NV, c, K, known, &b) == 0);
+        CHECK(gm_isometry_bound(fm, NV, c, K, known, NULL, &b) == 0);
         CHECK(isnan(b.spread) && b.fields == 0 && b.pairs == 0);
         for (int sub = 0; sub < 40; sub++) { /* random subsets of known fields */
             size_t f = 0;
@@ -48,7 +48,7 @@ static void test_bound_random(void)
                 f += known[a] = (uint8_t)(rand() % 2);
             if (f == K)
                 continue;
-            CHECK(gm_isometry_bound(fm, NV, c, K, known, &b) == 0);
+            CHECK(gm_isometry_bound(fm, NV, c, K, known, NULL, &b) == 0);
             CHECK(b.spread_is_bound && b.fields == f && b.pairs == f * (f - 1) / 2);
             if (f < 2) {
                 CHECK(isnan(b.spread)); /* no pair of known fields yet */
@@ -59,7 +59,7 @@ static void test_bound_random(void)
             CHECK(f < 3 || b.spread > 0); /* one pair sits on its own median */
         }
         memset(known, 1, sizeof known);
-        CHECK(gm_isometry_bound(fm, NV, c, K, known, &b) == 0);
+        CHECK(gm_isometry_bound(fm, NV, c, K, known, NULL, &b) == 0);
         CHECK(b.spread == full.spread && b.scale == full.scale && !b.spread_is_bound);
     }
 }
@@ -178,6 +178,18 @@ static gm_model full_decision(const photo_case *pc, const gm_result_info *in, do
     CHECK_OK(gm_geodesics_compute(s, src, pc->k, fm, GM_STAGE_GEODESICS_MESH, NULL, &e), &e);
     gm_isometry_fit full;
     gm_isometry_fit_pairs(fm, nv, pc->cons, pc->k, &full);
+    /* with chords for the pairs of unknown fields (real marcher fields: none is shorter
+     * than its chord), still never above the full spread */
+    uint8_t known[24];
+    srand(5);
+    for (int sub = 0; sub < 60; sub++) {
+        for (size_t c = 0; c < pc->k; c++)
+            known[c] = (uint8_t)(rand() % 4 == 0);
+        gm_isometry_fit b;
+        CHECK(gm_isometry_bound(fm, nv, pc->cons, pc->k, known, gm_mesh_positions(pc->mesh), &b) ==
+              0);
+        CHECK(!(b.spread > full.spread)); /* NaN below two known fields */
+    }
     free(fm);
     gm_geosurface_free(s);
     *spread = full.spread;

@@ -129,18 +129,25 @@ void gm_isometry_fit_pairs(const float *fm, size_t nv, const gm_constraint *c, s
 
 /*
  * The same test with only some of the k fields known (known[a] != 0: row a of fm holds
- * constraint a's field): the pairs of those constraints, whose symmetrised distances are
- * the full test's own. `spread` is then a lower
- * bound of what gm_isometry_fit_pairs gives with all k (each pair adds |log r − log s| ≥ 0
- * to a mean over at most all the pairs, and the known pairs' sum is least about their
- * median); NaN below two fields. `scale` is the least-squares factor of the known pairs.
- * Pairs with one known end are left out: the marcher's two directions differ (measured on
- * the shared constraint files: mean |log| 0.2–0.6 %, up to 17 % on camelhead), so one
- * direction alone bounds nothing. All k known gives gm_isometry_fit_pairs's answer. 0 on
- * success, −1 out of memory.
+ * constraint a's field). `spread` is then a lower bound of what gm_isometry_fit_pairs gives
+ * with all k: the full mean divides by at most all the pairs, and its sum is at least
+ *   min over t of  Σ |log r_ab − t|           (pairs of two known fields: their symmetrised
+ *                                             distance is the full test's own)
+ *                + Σ max(0, log(l_ab/d_I) − t) (the other pairs, given `pos`)
+ * where l_ab ≤ d_M is the chord |v_a − v_b|, or with one known field the mean of its
+ * distance and the chord: no surface path is shorter than the chord, and the marcher (fmm)
+ * never reports less (measured ≥ 1 − 6e-8 of it at every vertex of every shared mesh; a
+ * 1e-6 slack is kept). Pass pos = NULL (mesh positions, 3 per vertex) for a method without
+ * that property (heat): the chord terms are left out. They are also left out unless a
+ * known field reaches every constraint (an unknown pair could be unreachable and not count
+ * in the full test). One direction of a marcher's distance alone is not used as the pair's:
+ * the two directions differ (mean |log| 0.2–0.6 % on the shared files, up to 17 % on
+ * camelhead). NaN below two known fields; `scale` is the least-squares factor of the
+ * known pairs. All k known gives gm_isometry_fit_pairs's answer. 0 on success, −1 out of
+ * memory.
  */
 int gm_isometry_bound(const float *fm, size_t nv, const gm_constraint *c, size_t k,
-                      const uint8_t *known, gm_isometry_fit *out);
+                      const uint8_t *known, const double *pos, gm_isometry_fit *out);
 
 #ifdef __cplusplus
 }
