@@ -187,9 +187,10 @@ gm_status gmi_run_model_choice(gmi_run *x, gm_error *err)
  * for a forced camera; on the shared photo files (camera margins ≈ 0.002) one batch of
  * two, the chords bounding the other pairs; a photo picked with 0.6 px of noise (margin
  * 0.8) 4 of 16. Measured on nefertiti 200K, k = 24: the stage 3.96 s → 0.50 s, every
- * artifact the same bytes. The outlier check (mesh distances between constraints) is not
- * run: a constraint the camera explains is in its place, and one it cannot see is named
- * as before.
+ * artifact the same bytes. Only when the camera sees every pin: the outlier check (mesh
+ * distances between constraints) is then not run, as a constraint the camera explains and
+ * sees is in its place; a pin it cannot see may have been picked through the mesh, and the
+ * full path (fields, outlier check, model choice) runs as before (camelhead: 3 such pins).
  */
 gm_status gmi_camera_first(gmi_run *x, double *need, gm_error *err)
 {
@@ -202,7 +203,9 @@ gm_status gmi_camera_first(gmi_run *x, double *need, gm_error *err)
     camera_test t;
     gm_status st = run_camera_test(x, &t, err);
     x->r->info.model_seconds += gmi_now() - t0;
-    if (st != GM_OK || !t.pass) {
+    /* a pin the camera cannot see may be one picked through the mesh, which the outlier
+     * check drops: the full path then runs, as before */
+    if (st != GM_OK || !t.pass || t.hidden) {
         gmi_free(t.visible);
         return st;
     }

@@ -134,7 +134,8 @@ gm_status gmi_run_outliers(gmi_run *x, gm_error *err);
 /* Choose the model (model_choice.c): fits, tests, warnings about hidden constraints. */
 gm_status gmi_run_model_choice(gmi_run *x, gm_error *err);
 /* Before the mesh fields: *need < 0 when the full path runs (no camera passes on all the
- * user's constraints, or the model is neither auto nor camera), else the isometry spread a
+ * user's constraints and sees them all, or the model is neither auto nor camera), else the
+ * isometry spread a
  * bound must reach for the camera to win (0: forced camera). gmi_camera_settle, with the
  * fields x->fm_known marks: *decided = 1 when the camera runs (the model is chosen, the
  * outlier check and gmi_run_model_choice are not run). */

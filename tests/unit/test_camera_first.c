@@ -1,16 +1,18 @@
 /*
  * The camera first (SPEC section 2.7, model auto): when a camera passes on all the user's
- * constraints, the mesh distance fields are computed only until the isometry's spread is
- * bounded below past the camera's margin. Known answers: gm_isometry_bound never exceeds the
- * full test's spread (random asymmetric fields without chords; a sphere's marcher fields
- * with chords; random subsets known) and equals it with all fields; on photos of a sphere (exact
- * picks and picks with 0.6 px of noise) auto runs the camera from fewer fields than constraints,
- * makes the decision the full test makes with every field, and its texture and surfaces are the
- * forced camera's bit for bit (which computes no field); fields a cache holds are used before any
- * is computed; on the developable cylinder (no camera passes) every field is computed and the
- * isometry's spread is exact.
+ * constraints and sees them all, the mesh distance fields are computed only until the
+ * isometry's spread is bounded below past the camera's margin. Known answers:
+ * gm_isometry_bound never exceeds the full test's spread (random asymmetric fields without
+ * chords; a sphere's marcher fields with chords; random subsets known) and equals it with
+ * all fields; on photos of a sphere (exact picks and picks with 0.6 px of noise) auto runs
+ * the camera from fewer fields than constraints, makes the decision the full test makes with
+ * every field, and its texture and surfaces are the forced camera's bit for bit (which
+ * computes no field); fields a cache holds are used before any is computed; a pin picked
+ * through the sphere takes the full path; on the developable cylinder (no camera passes)
+ * every field is computed and the isometry's spread is exact.
  */
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -277,6 +279,41 @@ static void test_cached_fields_first(void)
     photo_free(&pc);
 }
 
+/* A pin picked through the sphere (the hidden vertex behind pin 0's pixel, paired with that
+ * pixel): the camera explains it but does not see it, so the full path runs — every field
+ * and the outlier check (which keeps it here: on a sphere its distances stay within the
+ * window), then the camera, naming it hidden. */
+static void test_hidden_pin_takes_the_full_path(void)
+{
+    photo_case pc;
+    CHECK(photo_make(0.0, &pc) == 0);
+    const gmt_photo *ph = &pc.photo;
+    size_t behind = SIZE_MAX;
+    double best = INFINITY;
+    for (size_t v = 0; v < ph->n; v++) {
+        const double *q = ph->pixel + 2 * v;
+        double d = hypot(q[0] - pc.cons[0].x, q[1] - pc.cons[0].y);
+        if (!ph->visible[v] && isfinite(d) && d < best)
+            best = d, behind = v;
+    }
+    CHECK(behind != SIZE_MAX && best < 3.0);
+    if (behind == SIZE_MAX) {
+        photo_free(&pc);
+        return;
+    }
+    pc.cons[0] = (gm_constraint){(int64_t)behind, ph->pixel[2 * behind], ph->pixel[2 * behind + 1]};
+    gm_result *r = run(&pc, GM_MODEL_AUTO);
+    if (r) {
+        const gm_result_info *in = gm_result_info_get(r);
+        CHECK_EQ_INT(in->cache_misses, pc.k); /* every field, for the outlier check */
+        CHECK_EQ_INT(in->model, GM_MODEL_CAMERA);
+        CHECK(!in->isometry.spread_is_bound);
+        CHECK(in->n_hidden == 1 && in->hidden[0] == 0);
+    }
+    gm_result_free(r);
+    photo_free(&pc);
+}
+
 /* No camera passes on an isometric wrap: every field, the exact spread, the isometry. */
 static void test_cylinder_full(void)
 {
@@ -299,4 +336,5 @@ static void test_cylinder_full(void)
 }
 
 GMT_MAIN(GMT_CASE(test_bound_random), GMT_CASE(test_photo_exact), GMT_CASE(test_photo_noisy),
-         GMT_CASE(test_cached_fields_first), GMT_CASE(test_cylinder_full))
+         GMT_CASE(test_cached_fields_first), GMT_CASE(test_hidden_pin_takes_the_full_path),
+         GMT_CASE(test_cylinder_full))
