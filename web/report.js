@@ -86,9 +86,11 @@ function modelLine(report) {
     if (k === 'used' || k === 'requested') continue;
     if (typeof v === 'number') figures.push(`${k.replace(/_/g, ' ')} ${fmt(v)}`);
     else if (v && typeof v === 'object' && !Array.isArray(v)) {
+      // a camera that passed first leaves the isometry's spread as a lower bound (SPEC 2.7)
+      const bound = (a) => a === 'spread' && v.spread_is_lower_bound === true;
       const inner = Object.entries(v)
         .filter(([, x]) => typeof x === 'number' || typeof x === 'string')
-        .map(([a, x]) => `${a.replace(/_/g, ' ')} ${typeof x === 'number' ? fmt(x) : x}`);
+        .map(([a, x]) => `${a.replace(/_/g, ' ')} ${bound(a) ? '≥ ' : ''}${typeof x === 'number' ? fmt(x) : x}`);
       if (inner.length) figures.push(`${k}: ${inner.join(', ')}`);
     }
   }

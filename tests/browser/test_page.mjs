@@ -11,7 +11,8 @@
 //      and view transform: no page function is called)
 //   05 the image view zoomed in far enough for its pixel grid
 //   06 run, the result: the textured mesh drawn (canvas pixels differ from the background
-//      and carry the texture's colours), the metrics table shows the report's coverage
+//      and carry the texture's colours), the metrics table shows the report's coverage, the
+//      model's figures mark the isometry's spread as a bound (the camera ran first)
 //   07 checkerboard, 08 flipped / cracks highlighted, 09 the deformed image surface
 //   10 a pin dragged on the image: a new job by itself, which reports cache hits
 //   11 ω changed: another job, only deform_final re-run; the four stages before it "kept"
@@ -289,6 +290,9 @@ try {
     `mean chromaticity ${px.chroma.map((x) => x.toFixed(3))} vs the texture's ${tc.map((x) => x.toFixed(3))}, ${px.red} lip-red pixels`);
   const cov = await text('#metrics tr[data-metric=coverage] td:nth-child(2)');
   check(cov === `${(report.metrics.coverage * 100).toFixed(1)} %`, 'the metrics table shows the coverage', `${cov} (report: ${report.metrics.coverage})`);
+  const modelTitle = (await page.getAttribute('#result-model', 'title')) || '';
+  check(report.model.used === 'camera' && report.model.isometry.spread_is_lower_bound === true && /spread ≥ /.test(modelTitle),
+    "the camera ran first and the model's figures say the isometry's spread is a bound", `${report.model.used}; ${modelTitle.split('\n').find((l) => l.startsWith('isometry')) || modelTitle}`);
 
   // 06, 07 the other looks
   await page.selectOption('#mesh-mode', 'checker');
