@@ -153,8 +153,10 @@ static int incident(const uint32_t *c, size_t v)
     return c[0] == v || c[1] == v || c[2] == v;
 }
 
-/* Not behind another part of the mesh (and inside the image, in front of the camera). */
-static int unoccluded(const view *vw, size_t v)
+/* Not behind another part of the mesh (and inside the image, in front of the camera). With
+ * behind = 1, for the affine camera looking the other way (its view negated: the same
+ * projection and bins, depth negated), so a triangle covers it when farther along. */
+static int unoccluded_from(const view *vw, size_t v, int behind)
 {
     double x = vw->px[2 * v], y = vw->px[2 * v + 1], z = vw->depth[v];
     if (!(x >= 0 && y >= 0 && x <= (double)vw->w && y <= (double)vw->h) || !isfinite(z))
@@ -170,10 +172,15 @@ static int unoccluded(const view *vw, size_t v)
         if (incident(c, v))
             continue;
         double d = depth_at(vw, c, x, y);
-        if (isfinite(d) && d < z - vw->tol)
+        if (isfinite(d) && (behind ? d > z + vw->tol : d < z - vw->tol))
             return 0;
     }
     return 1;
+}
+
+static int unoccluded(const view *vw, size_t v)
+{
+    return unoccluded_from(vw, v, 0);
 }
 
 /* Facing the camera, with the winding convention the orientation chose. */
@@ -226,28 +233,6 @@ gm_status gm_camera_visibility(const gm_mesh *mesh, const gm_camera *cam, int64_
     return GM_OK;
 }
 
-/* Occluded from the camera looking the other way (an affine camera with its view negated:
- * the same projection, depth negated): a triangle covers the projection farther along. */
-static int unoccluded_behind(const view *vw, size_t v)
-{
-    double x = vw->px[2 * v], y = vw->px[2 * v + 1], z = vw->depth[v];
-    if (!(x >= 0 && y >= 0 && x <= (double)vw->w && y <= (double)vw->h) || !isfinite(z))
-        return 0;
-    const uint32_t *t = gm_mesh_triangles(vw->mesh);
-    int64_t bx = (int64_t)fmin((double)(vw->bw - 1), floor(x / vw->cell));
-    int64_t by = (int64_t)fmin((double)(vw->bh - 1), floor(y / vw->cell));
-    size_t bin = (size_t)(by * vw->bw + bx);
-    for (uint32_t q = vw->bin_off[bin]; q < vw->bin_off[bin + 1]; q++) {
-        const uint32_t *c = t + 3 * (size_t)vw->bin_tri[q];
-        if (incident(c, v))
-            continue;
-        double d = depth_at(vw, c, x, y);
-        if (isfinite(d) && d > z + vw->tol)
-            return 0;
-    }
-    return 1;
-}
-
 /* Per constraint vertex, bits: 1 unoccluded, 2 facing (the mesh's winding); 4 and 8 the
  * same for the camera looking the other way (affine only). One preparation serves both
  * sides: they share the projection and the bins. */
@@ -266,7 +251,7 @@ static gm_status pins_seen(const gm_mesh *mesh, const gm_camera *cam, int64_t w,
         state[c] = (uint8_t)((unoccluded(&vw, v) ? SEEN : 0) | (f ? FACES : 0));
         if (!cam->perspective) {
             double d = n[0] * cam->view[0] + n[1] * cam->view[1] + n[2] * cam->view[2];
-            state[c] |= (uint8_t)((unoccluded_behind(&vw, v) ? SEEN_BEHIND : 0) |
+            state[c] |= (uint8_t)((unoccluded_from(&vw, v, 1) ? SEEN_BEHIND : 0) |
                                   (d < 0 ? FACES_BEHIND : 0));
         }
     }

@@ -22,6 +22,7 @@
 
 #include "harness.h"
 #include "photo.h"
+#include "reference.h"
 #include "synth.h"
 
 static void test_bound_random(void)
@@ -93,35 +94,8 @@ static void photo_free(photo_case *pc)
     gm_mesh_free(pc->mesh);
 }
 
-/* A field cache in memory: up to 32 fields by source vertex. */
-typedef struct mem_cache {
-    int64_t vertex[32];
-    float *field[32];
-    size_t n, count;
-} mem_cache;
-
-static int mc_load(void *user, const gm_geofield_header *key, float *field)
-{
-    mem_cache *m = user;
-    for (size_t i = 0; i < m->n; i++)
-        if (m->vertex[i] == key->source_vertex) {
-            memcpy(field, m->field[i], key->count * sizeof *field);
-            return 1;
-        }
-    return 0;
-}
-
-static void mc_store(void *user, const gm_geofield_header *key, const float *field)
-{
-    mem_cache *m = user;
-    if (m->n == 32 || !(m->field[m->n] = malloc(key->count * sizeof *field)))
-        return;
-    memcpy(m->field[m->n], field, key->count * sizeof *field);
-    m->vertex[m->n++] = key->source_vertex;
-}
-
 static gm_result *run_cached(const photo_case *pc, gm_model model, const gm_constraint *cons,
-                             mem_cache *mc)
+                             gmt_mem_cache *mc)
 {
     gm_job j;
     memset(&j, 0, sizeof j);
@@ -132,9 +106,8 @@ static gm_result *run_cached(const photo_case *pc, gm_model model, const gm_cons
     gm_params_init(&j.params);
     j.params.threads = 2;
     j.params.model = model;
-    gm_field_cache cache = {mc, mc_load, mc_store};
-    if (mc)
-        j.cache = &cache;
+    gm_field_cache cache = gmt_mem_cache_hooks(mc);
+    j.cache = &cache;
     gm_result *r = NULL;
     gm_error e;
     CHECK_OK(gm_pipeline_run(&j, NULL, &r, &e), &e);
@@ -256,7 +229,7 @@ static void test_cached_fields_first(void)
 {
     photo_case pc;
     CHECK(photo_make(0.0, &pc) == 0);
-    mem_cache mc;
+    gmt_mem_cache mc;
     memset(&mc, 0, sizeof mc);
     gm_constraint rev[24];
     for (size_t c = 0; c < pc.k; c++)
@@ -274,8 +247,7 @@ static void test_cached_fields_first(void)
     }
     gm_result_free(a);
     gm_result_free(b);
-    for (size_t i = 0; i < mc.n; i++)
-        free(mc.field[i]);
+    gmt_mem_cache_free(&mc);
     photo_free(&pc);
 }
 
