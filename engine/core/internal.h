@@ -129,8 +129,10 @@ typedef struct gmi_frame {
 } gmi_frame;
 int gmi_triangle_frame(const double *a, const double *b, const double *c, double min_rel,
                        gmi_frame *f);
-/* Area-weighted unit vertex normals of nt triangles t over nv positions p (3 doubles per
- * vertex into n); a vertex in no proper triangle gets +z. */
+/* Area-weighted sums of the triangle normals (twice the area, the triangles' winding) at
+ * each vertex: nt triangles t over nv positions p, 3 doubles per vertex into n. */
+void gmi_vertex_normal_sums(const double *p, size_t nv, const uint32_t *t, size_t nt, double *n);
+/* The same normalised; a vertex in no proper triangle gets +z. */
 void gmi_vertex_normals(const double *p, size_t nv, const uint32_t *t, size_t nt, double *n);
 
 /* ---- misc ---- */

@@ -1,7 +1,8 @@
 /* Triangle geometry the engine shares (core/internal.h). gmi_triangle_frame: the one frame
  * the uv solve's gradient operators and the metrics' Jacobians are both written in, so the
- * two agree on which triangles have a shape at all. gmi_vertex_normals: the normals of
- * textured.glb and of the relief. */
+ * two agree on which triangles have a shape at all. gmi_vertex_normal_sums: the
+ * area-weighted sums that textured.glb's and the relief's normals (gmi_vertex_normals), a
+ * point cloud's surface normals and the camera's facing test all start from. */
 #include <math.h>
 #include <string.h>
 
@@ -24,7 +25,7 @@ int gmi_triangle_frame(const double *a, const double *b, const double *c, double
     return 1;
 }
 
-void gmi_vertex_normals(const double *p, size_t nv, const uint32_t *t, size_t nt, double *n)
+void gmi_vertex_normal_sums(const double *p, size_t nv, const uint32_t *t, size_t nt, double *n)
 {
     memset(n, 0, 3 * nv * sizeof *n);
     for (size_t f = 0; f < nt; f++) {
@@ -37,6 +38,11 @@ void gmi_vertex_normals(const double *p, size_t nv, const uint32_t *t, size_t nt
             for (int d = 0; d < 3; d++)
                 n[3 * t[3 * f + (size_t)k] + (size_t)d] += x[d];
     }
+}
+
+void gmi_vertex_normals(const double *p, size_t nv, const uint32_t *t, size_t nt, double *n)
+{
+    gmi_vertex_normal_sums(p, nv, t, nt, n);
     for (size_t v = 0; v < nv; v++) {
         double *m = n + 3 * v, l = sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]);
         if (l > 0 && isfinite(l)) {

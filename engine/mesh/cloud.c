@@ -226,19 +226,7 @@ static gm_status statistics(const pass *p, gm_cloud_summary *s, gm_error *err)
 static void point_normals(const pass *p, const uint32_t *tri, size_t nt, double *out)
 {
     size_t n = p->n;
-    memset(out, 0, 3 * n * sizeof *out);
-    for (size_t t = 0; t < nt; t++) {
-        const uint32_t *c = tri + 3 * t;
-        const double *a = p->pos + 3 * (size_t)c[0], *b = p->pos + 3 * (size_t)c[1],
-                     *d = p->pos + 3 * (size_t)c[2];
-        double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-        double e2[3] = {d[0] - a[0], d[1] - a[1], d[2] - a[2]};
-        double x[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
-                       e1[0] * e2[1] - e1[1] * e2[0]};
-        for (int k = 0; k < 3; k++)
-            for (int q = 0; q < 3; q++)
-                out[3 * (size_t)c[k] + (size_t)q] += x[q];
-    }
+    gmi_vertex_normal_sums(p->pos, n, tri, nt, out);
     for (size_t i = 0; i < n; i++) {
         double g[3];
         if (p->given && valid_normal(p->given + 3 * i, g)) {

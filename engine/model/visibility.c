@@ -97,23 +97,17 @@ static gm_status prepare(view *vw, gm_error *err)
     const uint32_t *t = gm_mesh_triangles(m);
     vw->px = gmi_malloc_array(nv ? nv : 1, 2 * sizeof *vw->px);
     vw->depth = gmi_malloc_array(nv ? nv : 1, sizeof *vw->depth);
-    vw->normal = gmi_calloc(nv ? 3 * nv : 1, sizeof *vw->normal);
+    vw->normal = gmi_malloc_array(nv ? 3 * nv : 1, sizeof *vw->normal);
     if (!vw->px || !vw->depth || !vw->normal)
         return gmi_error_nomem(err, "visibility");
     for (size_t v = 0; v < nv; v++)
         gm_camera_project(vw->cam, pos + 3 * v, vw->px + 2 * v, vw->depth + v);
+    gmi_vertex_normal_sums(pos, nv, t, nt, vw->normal); /* only their sign is read */
     double edges = 0;
     for (size_t i = 0; i < nt; i++) {
-        const uint32_t *c = t + 3 * i;
-        const double *a = pos + 3 * c[0], *b = pos + 3 * c[1], *d = pos + 3 * c[2];
-        double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-        double e2[3] = {d[0] - a[0], d[1] - a[1], d[2] - a[2]};
-        double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
-                       e1[0] * e2[1] - e1[1] * e2[0]};
-        for (int k = 0; k < 3; k++)
-            for (int q = 0; q < 3; q++)
-                vw->normal[3 * c[k] + (size_t)q] += n[q];
-        edges += sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+        const double *a = pos + 3 * t[3 * i], *b = pos + 3 * t[3 * i + 1];
+        edges += sqrt((b[0] - a[0]) * (b[0] - a[0]) + (b[1] - a[1]) * (b[1] - a[1]) +
+                      (b[2] - a[2]) * (b[2] - a[2]));
     }
     /* numerical slack only: coincident vertices and rounding (the mean edge is 500–1,000
      * times longer on the shared meshes) */

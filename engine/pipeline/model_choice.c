@@ -205,13 +205,10 @@ gm_status gmi_camera_first(gmi_run *x, double *need, gm_error *err)
     x->r->info.model_seconds += gmi_now() - t0;
     /* a pin the camera cannot see may be one picked through the mesh, which the outlier
      * check drops: the full path then runs, as before */
-    if (st != GM_OK || !t.pass || t.hidden) {
-        gmi_free(t.visible);
+    gmi_free(t.visible);
+    if (st != GM_OK || !t.pass || t.hidden)
         return st;
-    }
-    x->camera_first_visible = t.visible;
     x->camera = t.camera;
-    x->camera_first_hidden = t.hidden;
     x->camera_first_margin = t.margin;
     *need = m == GM_MODEL_CAMERA ? 0 : x->r->info.isometry_threshold * fmin(1.0, t.margin);
     return GM_OK;
@@ -239,9 +236,7 @@ gm_status gmi_camera_settle(gmi_run *x, double need, int *decided, gm_error *err
         return GM_OK;
     }
     *decided = 1;
-    camera_test t = {
-        NULL, x->camera, x->camera_first_hidden, x->camera_first_visible, x->camera_first_margin,
-        1};
+    camera_test t = {NULL, x->camera, 0, NULL, x->camera_first_margin, 1}; /* sees every pin */
     t.fit = best_camera(in);
     return choose(x, GM_MODEL_CAMERA, &t, t0, err);
 }

@@ -8,10 +8,10 @@
  */
 #include <math.h>
 #include <string.h>
-#include <unistd.h>
 
 #include <geomask/pipeline.h>
 
+#include "geodesics/geodesics_internal.h"
 #include "pipeline/pipeline_internal.h"
 
 /* A stage's memory peak is taken since the previous stage ended (no mark here), so what
@@ -254,16 +254,6 @@ static size_t unknown_fields(const gmi_run *x, size_t most, size_t *list)
     return n;
 }
 
-/* Sources per batch while the camera first waits on the isometry's bound: one per thread
- * the marcher spreads them over. */
-static size_t field_batch(const gm_job *job)
-{
-    long t = job->params.threads;
-    if (t <= 0)
-        t = sysconf(_SC_NPROCESSORS_ONLN);
-    return t < 1 ? 1 : t > 64 ? 64 : (size_t)t;
-}
-
 /* Stage geodesics_mesh: every constraint's field, or (the camera first, model_choice.c)
  * only as many as show that the camera runs; *camera = 1 then. */
 static gm_status geodesics_mesh(gmi_run *x, int *camera, gm_error *err)
@@ -298,7 +288,8 @@ static gm_status geodesics_mesh(gmi_run *x, int *camera, gm_error *err)
     /* the camera first: the fields the cache has cost nothing, then a batch at a time */
     if (st == GM_OK && need > 0)
         st = fields_for(x, list, unknown_fields(x, x->k, list), 0, err);
-    for (size_t batch = field_batch(job); st == GM_OK && need >= 0;) {
+    /* a batch: one source per thread the marcher spreads them over */
+    for (size_t batch = (size_t)gmi_geo_threads(x->mesh_surface, x->k); st == GM_OK && need >= 0;) {
         if ((st = gmi_camera_settle(x, need, camera, err)) != GM_OK || *camera)
             break;
         size_t n = unknown_fields(x, batch, list);
@@ -471,7 +462,6 @@ static gm_status run_stages(const gm_job *job, const gm_progress *progress, gm_r
         gm_grid_stats_get(x.own_grid, &info->grid);
     gmi_free(x.fm);
     gmi_free(x.tri_visible);
-    gmi_free(x.camera_first_visible);
     gmi_free(x.fm_known);
     gmi_free(x.fm_probed);
     gmi_free(x.has_data);

@@ -86,19 +86,16 @@ typedef struct gmi_run {
     size_t k;
     size_t *origin; /* index in the user's list of each constraint in use */
     gm_mesh_summary mesh_summary;
-    gm_model model;       /* the model that runs */
-    gm_camera camera;     /* the fitted camera when model is camera */
-    uint8_t *tri_visible; /* camera: per internal triangle */
-    uint8_t *has_data;    /* per vertex: a match or a constraint */
-    int initial_deferred; /* the initial surface waits for the model choice (pipeline.c) */
-    double iso_scale;     /* mesh units per pixel of the isometric fit */
-    uint8_t *fm_known;    /* per constraint: its mesh distance field is in fm */
-    uint8_t *fm_probed;   /* per constraint: the cache was asked for it and had none */
-    /* the camera first (model_choice.c): the camera that passed on all the user's
-     * constraints, what it sees of them */
-    size_t camera_first_hidden;
-    uint8_t *camera_first_visible; /* per constraint */
-    double camera_first_margin;
+    gm_model model;             /* the model that runs */
+    gm_camera camera;           /* the fitted camera when model is camera */
+    uint8_t *tri_visible;       /* camera: per internal triangle */
+    uint8_t *has_data;          /* per vertex: a match or a constraint */
+    int initial_deferred;       /* the initial surface waits for the model choice (pipeline.c) */
+    double iso_scale;           /* mesh units per pixel of the isometric fit */
+    uint8_t *fm_known;          /* per constraint: its mesh distance field is in fm */
+    uint8_t *fm_probed;         /* per constraint: the cache was asked for it and had none */
+    double camera_first_margin; /* the camera first (model_choice.c): the camera that passed
+                                   on all the user's constraints and sees them all */
 } gmi_run;
 
 /*
