@@ -2,16 +2,40 @@
  * A small pool of worker threads for the multigrid solver's data-parallel loops (grid_mg*.c):
  * one call splits a range of rows into one contiguous chunk per thread, the calling thread
  * takes chunk 0, and the call returns when every chunk is done. A solve dispatches a few
- * hundred such loops of a millisecond each, so the workers are started once per solve and
- * wait on a condition variable in between (starting threads per loop would cost as much as
- * the loops on the small levels). Workers only compute: they never allocate, report or
- * poll cancellation; the calling thread does all of that between dispatches.
+ * hundred such loops of a millisecond or less each, so the workers are started once per
+ * solve. Between dispatches they first spin on the dispatch counter for a bounded time and
+ * only then sleep on a condition variable, and the caller waits for the chunks the same way:
+ * on this project's 2-core VMs a futex wake-up (a context switch through the hypervisor)
+ * measured a large part of a small level's loop, and the next dispatch usually comes within
+ * microseconds (measured, bench_table1 igea262k, medians of 5 moved pins: 0.53 → 0.43 s
+ * in process, 0.65 → 0.57 s through the daemon; ω alone 0.23 → 0.20 s). The spin is bounded
+ * (SPIN_NS), and there is none while the process's running pools have more threads than the machine
+ * has cores (two daemon jobs solving at once): a thread spinning for one that is not running only
+ * delays it. The chunks are the same as without spinning: results do not depend on it. Workers only
+ * compute: they never allocate, report or poll cancellation; the calling thread does all of that
+ * between dispatches.
  */
 #include <pthread.h>
+#include <stdatomic.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "grid/grid_internal.h"
 
 enum { MAX_POOL = 64 };
+
+/* How long a worker (or the caller) spins before it sleeps. */
+#define SPIN_NS 200000L
+
+/* The threads of every pool alive in the process, and the cores to compare them with. */
+static atomic_int live_threads;
+static atomic_int cores;
+
+static int may_spin(void)
+{
+    int c = atomic_load_explicit(&cores, memory_order_relaxed);
+    return c > 0 && atomic_load_explicit(&live_threads, memory_order_relaxed) <= c;
+}
 
 typedef struct pool_arg {
     struct gmi_pool *p;
@@ -25,9 +49,11 @@ struct gmi_pool {
     int started;
     pthread_mutex_t mu;
     pthread_cond_t go, done;
-    unsigned long generation; /* bumped per dispatch */
-    int pending;              /* chunks not finished yet */
-    int quit;
+    atomic_ulong generation; /* bumped per dispatch, after fn, ctx and n are set */
+    atomic_int pending;      /* chunks not finished yet */
+    atomic_int sleepers;     /* workers asleep (or about to be) on go */
+    atomic_int waiting;      /* the caller asleep (or about to be) on done */
+    atomic_int quit;
     gmi_pool_fn *fn;
     void *ctx;
     int64_t n;
@@ -39,31 +65,91 @@ static void chunk(int64_t n, int parts, int i, int64_t *b, int64_t *e)
     *e = n * (i + 1) / parts;
 }
 
+static long now_ns(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (long)t.tv_sec * 1000000000L + t.tv_nsec;
+}
+
+static inline void cpu_relax(void)
+{
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+}
+
+/* Spin until the dispatch counter moves past `seen` (or the pool quits), for at most
+ * SPIN_NS; 1 if it did. The clock is read every 64 turns. */
+static int spin_gen(gmi_pool *p, unsigned long seen)
+{
+    if (!may_spin())
+        return 0;
+    long t0 = 0;
+    for (unsigned k = 0;; k++) {
+        if (atomic_load_explicit(&p->generation, memory_order_acquire) != seen ||
+            atomic_load_explicit(&p->quit, memory_order_acquire))
+            return 1;
+        cpu_relax();
+        if ((k & 63) == 0) {
+            long t = now_ns();
+            if (!t0)
+                t0 = t;
+            else if (t - t0 > SPIN_NS)
+                return 0;
+        }
+    }
+}
+
+/* The same for the caller: until every chunk is done. */
+static int spin_done(gmi_pool *p)
+{
+    if (!may_spin())
+        return atomic_load_explicit(&p->pending, memory_order_acquire) == 0;
+    long t0 = 0;
+    for (unsigned k = 0;; k++) {
+        if (atomic_load_explicit(&p->pending, memory_order_acquire) == 0)
+            return 1;
+        cpu_relax();
+        if ((k & 63) == 0) {
+            long t = now_ns();
+            if (!t0)
+                t0 = t;
+            else if (t - t0 > SPIN_NS)
+                return 0;
+        }
+    }
+}
+
 static void *pool_main(void *arg)
 {
     gmi_pool *p = ((pool_arg *)arg)->p;
     int index = ((pool_arg *)arg)->index;
     unsigned long seen = 0;
-    pthread_mutex_lock(&p->mu);
     for (;;) {
-        while (!p->quit && p->generation == seen)
-            pthread_cond_wait(&p->go, &p->mu);
-        if (p->quit)
+        if (!spin_gen(p, seen)) {
+            /* sleep: counted as a sleeper before the last look (the dispatcher bumps the
+             * counter, then looks for sleepers: one of the two sees the other) */
+            pthread_mutex_lock(&p->mu);
+            atomic_fetch_add(&p->sleepers, 1);
+            while (!atomic_load(&p->quit) && atomic_load(&p->generation) == seen)
+                pthread_cond_wait(&p->go, &p->mu);
+            atomic_fetch_sub(&p->sleepers, 1);
+            pthread_mutex_unlock(&p->mu);
+        }
+        if (atomic_load_explicit(&p->quit, memory_order_acquire))
             break;
-        seen = p->generation;
-        gmi_pool_fn *fn = p->fn;
-        void *ctx = p->ctx;
-        int64_t n = p->n, b, e;
-        int parts = p->threads;
-        pthread_mutex_unlock(&p->mu);
-        chunk(n, parts, index, &b, &e);
+        seen = atomic_load_explicit(&p->generation, memory_order_acquire);
+        int64_t b, e;
+        chunk(p->n, p->threads, index, &b, &e);
         if (b < e)
-            fn(ctx, b, e, index);
-        pthread_mutex_lock(&p->mu);
-        if (--p->pending == 0)
+            p->fn(p->ctx, b, e, index);
+        if (atomic_fetch_sub(&p->pending, 1) == 1 && atomic_load(&p->waiting)) {
+            pthread_mutex_lock(&p->mu);
             pthread_cond_signal(&p->done);
+            pthread_mutex_unlock(&p->mu);
+        }
     }
-    pthread_mutex_unlock(&p->mu);
     return NULL;
 }
 
@@ -77,6 +163,11 @@ gm_status gmi_pool_create(int threads, gmi_pool **out, gm_error *err)
     pthread_mutex_init(&p->mu, NULL);
     pthread_cond_init(&p->go, NULL);
     pthread_cond_init(&p->done, NULL);
+    atomic_init(&p->generation, 0);
+    atomic_init(&p->pending, 0);
+    atomic_init(&p->sleepers, 0);
+    atomic_init(&p->waiting, 0);
+    atomic_init(&p->quit, 0);
     /* a thread that cannot be started only means fewer workers */
     for (int i = 1; i < threads; i++) {
         p->args[i] = (pool_arg){p, i};
@@ -85,6 +176,11 @@ gm_status gmi_pool_create(int threads, gmi_pool **out, gm_error *err)
         p->started++;
     }
     p->threads = 1 + p->started;
+    if (atomic_load_explicit(&cores, memory_order_relaxed) == 0) {
+        long c = sysconf(_SC_NPROCESSORS_ONLN);
+        atomic_store(&cores, c > 0 ? (int)c : 1);
+    }
+    atomic_fetch_add(&live_threads, p->threads);
     *out = p;
     return GM_OK;
 }
@@ -94,11 +190,12 @@ void gmi_pool_free(gmi_pool *p)
     if (!p)
         return;
     pthread_mutex_lock(&p->mu);
-    p->quit = 1;
+    atomic_store(&p->quit, 1);
     pthread_cond_broadcast(&p->go);
     pthread_mutex_unlock(&p->mu);
     for (int i = 0; i < p->started; i++)
         pthread_join(p->tid[i], NULL);
+    atomic_fetch_sub(&live_threads, p->threads);
     pthread_mutex_destroy(&p->mu);
     pthread_cond_destroy(&p->go);
     pthread_cond_destroy(&p->done);
@@ -118,20 +215,28 @@ void gmi_pool_run(gmi_pool *p, int64_t n, int64_t serial_below, gmi_pool_fn *fn,
         fn(ctx, 0, n, 0);
         return;
     }
-    pthread_mutex_lock(&p->mu);
+    /* every worker finished the last dispatch (the caller waited for it), so these are
+     * free to set; the counter's release publishes them */
     p->fn = fn;
     p->ctx = ctx;
     p->n = n;
-    p->pending = p->threads - 1;
-    p->generation++;
-    pthread_cond_broadcast(&p->go);
-    pthread_mutex_unlock(&p->mu);
+    atomic_store_explicit(&p->pending, p->threads - 1, memory_order_relaxed);
+    atomic_fetch_add(&p->generation, 1);
+    if (atomic_load(&p->sleepers) > 0) {
+        pthread_mutex_lock(&p->mu);
+        pthread_cond_broadcast(&p->go);
+        pthread_mutex_unlock(&p->mu);
+    }
     int64_t b, e;
     chunk(n, p->threads, 0, &b, &e);
     if (b < e)
         fn(ctx, b, e, 0);
-    pthread_mutex_lock(&p->mu);
-    while (p->pending > 0)
-        pthread_cond_wait(&p->done, &p->mu);
-    pthread_mutex_unlock(&p->mu);
+    if (!spin_done(p)) {
+        pthread_mutex_lock(&p->mu);
+        atomic_store(&p->waiting, 1);
+        while (atomic_load(&p->pending) > 0)
+            pthread_cond_wait(&p->done, &p->mu);
+        atomic_store(&p->waiting, 0);
+        pthread_mutex_unlock(&p->mu);
+    }
 }

@@ -2,8 +2,11 @@
  * The multigrid deformation solver (engine/grid/grid_mg*.c) against known answers: its
  * coarse operators against PᵀAP formed densely, its solutions against the direct CHOLMOD
  * solve on odd and even grids with few and many anchors and both smoothness operators, warm
- * starts, anchor updates, cancellation and every allocation failure.
+ * starts, anchor updates, cancellation and every allocation failure; the worker pool's
+ * hand-over, spinning and sleeping, alone and with more pool threads than cores.
  */
+#include <pthread.h>
+
 #include <geomask/geomask.h>
 #include <geomask/grid.h>
 
@@ -360,6 +363,68 @@ static void test_every_allocation_failure_is_nomem(void)
     CHECK(gmt_fault_loop(fault_body, a, GM_OK) > 10);
 }
 
+/* ---- the worker pool (grid_pool.c) ---- */
+
+typedef struct pool_work {
+    int64_t *row; /* row[j] = j * round + j % 7 after dispatch `round` */
+    int64_t round;
+} pool_work;
+
+static void pool_fill(void *vc, int64_t j0, int64_t j1, int worker)
+{
+    (void)worker;
+    pool_work *c = vc;
+    for (int64_t j = j0; j < j1; j++)
+        c->row[j] = j * c->round + j % 7;
+}
+
+/* Many dispatches on one pool, each reading the last one's rows and the caller's writes
+ * between them: a chunk run twice, skipped, or returned from early shows as a wrong row. */
+static int pool_rounds(int threads, int rounds, int pause_every)
+{
+    enum { N = 1000 };
+    gmi_pool *p = NULL;
+    int64_t row[N];
+    pool_work c = {row, 0};
+    if (gmi_pool_create(threads, &p, NULL) != GM_OK)
+        return 1;
+    int bad = 0;
+    for (int r = 1; r <= rounds && !bad; r++) {
+        c.round = r; /* written by the caller, read by every worker */
+        gmi_pool_run(p, N, 0, pool_fill, &c);
+        for (int64_t j = 0; j < N; j++)
+            bad |= row[j] != j * r + j % 7;
+        if (pause_every && r % pause_every == 0) /* long enough for the workers to sleep */
+            nanosleep(&(struct timespec){0, 2000000}, NULL);
+    }
+    gmi_pool_free(p);
+    return bad;
+}
+
+static void *pool_thread(void *arg)
+{
+    *(int *)arg = pool_rounds(3, 3000, 500);
+    return NULL;
+}
+
+static void test_pool_hand_over(void)
+{
+    /* one pool: its workers spin between back-to-back dispatches (when the machine has a
+     * core per thread) and sleep across the pauses */
+    CHECK_EQ_INT(pool_rounds(2, 20000, 1000), 0);
+    CHECK_EQ_INT(pool_rounds(4, 5000, 250), 0);
+    /* four pools at once: more pool threads than this machine's cores, so nobody spins */
+    pthread_t t[4];
+    int bad[4] = {1, 1, 1, 1};
+    for (int i = 0; i < 4; i++)
+        CHECK_EQ_INT(pthread_create(&t[i], NULL, pool_thread, &bad[i]), 0);
+    for (int i = 0; i < 4; i++) {
+        pthread_join(t[i], NULL);
+        CHECK_EQ_INT(bad[i], 0);
+    }
+}
+
 GMT_MAIN(GMT_CASE(test_galerkin_matches_dense), GMT_CASE(test_matches_direct),
          GMT_CASE(test_auto_and_names), GMT_CASE(test_warm_start), GMT_CASE(test_updates),
-         GMT_CASE(test_cancel), GMT_CASE(test_every_allocation_failure_is_nomem))
+         GMT_CASE(test_cancel), GMT_CASE(test_every_allocation_failure_is_nomem),
+         GMT_CASE(test_pool_hand_over))
