@@ -2,7 +2,10 @@
  * The paper's Table 1 with the shared constraint files: per-stage seconds in the paper's
  * rows (Deform 1, Mesh Geod, Text Geod, Matching, Deform 2, Total), the paper's 2005
  * figures beside ours, peak RSS, and a re-run with one constraint moved to a neighbouring
- * vertex using kept per-mesh state (geodesic surface, grid, field cache). Then issue 9's
+ * vertex using kept per-mesh state (geodesic surface, grid, field cache), then moved on four
+ * more times to vertices no job has used (each move needs a new distance field, as a person
+ * dragging a pin would; moving it back and forth between two vertices measured 0.15 s
+ * less, every field cached): the rows give the median of the five. Then issue 9's
  * table: each row's figure before the multigrid solver ("now", measured with the direct
  * solver on this machine kind), its target, and this run's figure. For igea262k the
  * moved-pin job also runs through a real geomaskd (bench/daemon.c): POST -> succeeded with
@@ -180,7 +183,9 @@ typedef struct case_figures {
     double total, rss_mib, moved, moved_cpu, omega, omega_cpu, cpu;
     double moved_cold, moved_cold_cpu, omega_cold, omega_cold_cpu;
     double moved_uv_max, moved_uv_p99, omega_uv_max; /* px, kept against cold */
-    size_t moved_one_only, omega_one_only;           /* vertices with uv in one of the two runs */
+    double moved_min, moved_median;                  /* the moved pin repeated (repeat_moves) */
+    int moved_n;
+    size_t moved_one_only, omega_one_only; /* vertices with uv in one of the two runs */
     char solver[16], model[16];
     int iterations[2], moved_iterations[2], moved_cold_iterations[2];
     unsigned omega_skipped;
@@ -195,22 +200,51 @@ static double cpu_seconds(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* Constraint 0 moved to a neighbouring vertex and 1 px over in x. */
-static void move_pin(const gm_mesh *mesh, gm_constraint *con, size_t k)
+/* Constraint 0 moved to a neighbouring vertex and 1 px over in x: a vertex no constraint
+ * uses and, when `avoid` is given, none of its n_avoid (the walk's earlier positions, so
+ * that each move needs a distance field no earlier job computed, as a person dragging a pin
+ * to new places would). */
+static void move_pin_avoiding(const gm_mesh *mesh, gm_constraint *con, size_t k,
+                              const int64_t *avoid, size_t n_avoid)
 {
     const uint32_t *fo = gm_mesh_face_offsets(mesh), *fi = gm_mesh_face_indices(mesh);
     for (size_t f = 0; f < gm_mesh_face_count(mesh); f++)
-        if (fi[fo[f]] == (uint32_t)con[0].vertex) {
-            int64_t nb = fi[fo[f] + 1];
+        for (uint32_t c = fo[f]; c < fo[f + 1]; c++) {
+            if (fi[c] != (uint32_t)con[0].vertex)
+                continue;
+            int64_t nb = fi[c + 1 < fo[f + 1] ? c + 1 : fo[f]];
             int used = 0;
             for (size_t q = 0; q < k; q++)
                 used |= con[q].vertex == nb;
+            for (size_t q = 0; q < n_avoid; q++)
+                used |= avoid[q] == nb;
             if (!used) {
                 con[0].vertex = nb;
                 con[0].x += 1.0;
                 return;
             }
         }
+}
+
+static void move_pin(const gm_mesh *mesh, gm_constraint *con, size_t k)
+{
+    move_pin_avoiding(mesh, con, k, NULL, 0);
+}
+
+/* The moved-pin walk: walk[0] the first job's constraints, walk[i] (i = 1 .. n) constraint 0
+ * moved on from walk[i-1] to a vertex the walk has not visited; walk[1] is move_pin's. */
+static void pin_walk(const gm_mesh *mesh, const gm_constraint *con, size_t k, int n,
+                     gm_constraint *walk)
+{
+    int64_t seen[64];
+    memcpy(walk, con, k * sizeof *walk);
+    seen[0] = con[0].vertex;
+    for (int i = 1; i <= n && i < 64; i++) {
+        gm_constraint *w = walk + (size_t)i * k;
+        memcpy(w, w - k, k * sizeof *w);
+        move_pin_avoiding(mesh, w, k, seen, (size_t)i);
+        seen[i] = w[0].vertex;
+    }
 }
 
 static int cmp_double(const void *a, const void *b)
@@ -262,6 +296,46 @@ static gm_result *cold_twin(gm_job *job, double *wall, double *cpu)
     *cpu = cpu_seconds() - c;
     job->previous = prev;
     return r;
+}
+
+/* The pin moved on MOVE_REPEATS more times along the walk (pin_walk), each job on the
+ * previous one's result, as the daemon's row does (bench/daemon.c): one run on a VM varies
+ * by ±15 %, so the row also gives the median of these and the first move. Takes r (the
+ * first move's result) and frees the chain; leaves con as it found it. */
+#define MOVE_REPEATS 4
+static void repeat_moves(gm_job *job, const gm_mesh *mesh, gm_constraint *con, size_t k,
+                         gm_result *r, case_figures *fig)
+{
+    gm_constraint *walk = malloc((MOVE_REPEATS + 2) * k * sizeof *walk);
+    double walls[MOVE_REPEATS + 1] = {fig->moved};
+    int n = 1;
+    if (walk) {
+        pin_walk(mesh, con, k, MOVE_REPEATS + 1, walk);
+        for (int i = 0; i < MOVE_REPEATS; i++) {
+            gm_result *next = NULL;
+            gm_error e;
+            job->constraints = walk + (size_t)(i + 2) * k;
+            job->previous = r;
+            double t = bench_now();
+            if (gm_pipeline_run(job, NULL, &next, &e) != GM_OK) {
+                printf("  repeated moved-pin run failed: %s\n", e.msg);
+                break;
+            }
+            walls[n++] = bench_now() - t;
+            gm_result_free(r);
+            r = next;
+        }
+        job->constraints = con;
+    }
+    gm_result_free(r);
+    free(walk);
+    qsort(walls, (size_t)n, sizeof walls[0], cmp_double);
+    fig->moved_n = n;
+    fig->moved_min = walls[0];
+    fig->moved_median = n % 2 ? walls[n / 2] : 0.5 * (walls[n / 2 - 1] + walls[n / 2]);
+    printf("  %-10s moved on %d more times, each job on the previous one's state: min %.3f s, "
+           "median %.3f s of %d moves\n",
+           "", n - 1, fig->moved_min, fig->moved_median, n);
 }
 
 /*
@@ -344,9 +418,9 @@ static void moved_pin(const bcase *c, gm_job *job, const gm_mesh *mesh, gm_const
         printf("  omega run failed: %s\n", e.msg);
     }
     job->params.omega /= 2.0;
-    job->previous = NULL;
     gm_result_free(r3);
-    gm_result_free(r2);
+    repeat_moves(job, mesh, con, k, r2, fig);
+    job->previous = NULL;
 }
 
 /* The moved-pin job through a real geomaskd (bench/daemon.c), after the in-process rows. */
@@ -383,9 +457,10 @@ static void through_daemon(const bench_daemon_case *dc, case_figures *fig)
                "", what[i], j[i]->wall, j[i]->post, j[i]->queued, j[i]->run, j[i]->job_total,
                j[i]->load, j[i]->write, j[i]->seen, j[i]->previous_used ? "yes" : "no",
                __builtin_popcount(j[i]->skipped));
-    printf("  %-10s   moved-pin jobs, each on the previous one's state: min %.3f s, median "
-           "%.3f s of %d; then report.json + textured.glb (the page's reads) %.3f s\n",
-           "", d->moved_min, d->moved_median, d->n_moved, d->fetch);
+    printf(
+        "  %-10s   moved-pin jobs (the walk), each on the previous one's state: min %.3f s, median "
+        "%.3f s of %d; then report.json + textured.glb (the page's reads) %.3f s\n",
+        "", d->moved_min, d->moved_median, d->n_moved, d->fetch);
 #else
     (void)dc;
     (void)fig;
@@ -397,6 +472,7 @@ static int run_case(const bcase *c, const gm_params *base, case_figures *fig)
     memset(fig, 0, sizeof *fig);
     fig->total = fig->moved = fig->omega = fig->moved_cold = fig->omega_cold = NAN;
     fig->moved_uv_max = fig->moved_uv_p99 = fig->omega_uv_max = NAN;
+    fig->moved_min = fig->moved_median = NAN;
     const char *mp = bench_shared(c->mesh), *ip = bench_shared(c->image),
                *cp = bench_shared(c->constraints);
     if (!mp || !ip || !cp) {
@@ -495,13 +571,10 @@ static int run_case(const bcase *c, const gm_params *base, case_figures *fig)
         ok = 0;
     }
     /* the in-process rows' constraints and moved pin, for the daemon's jobs */
-    gm_constraint *first = ok && c->moved_now ? malloc(2 * k * sizeof *first) : NULL,
-                  *moved = first ? first + k : NULL;
-    if (first) {
-        memcpy(first, con, k * sizeof *first);
-        memcpy(moved, con, k * sizeof *moved);
-        move_pin(mesh, moved, k);
-    }
+    gm_constraint *first =
+        ok && c->moved_now ? malloc((MOVE_REPEATS + 2) * k * sizeof *first) : NULL;
+    if (first)
+        pin_walk(mesh, con, k, MOVE_REPEATS + 1, first);
     if (ok && c->moved_now)
         moved_pin(c, &job, mesh, con, k, r, fig);
     if (first) {
@@ -509,12 +582,12 @@ static int run_case(const bcase *c, const gm_params *base, case_figures *fig)
                                 ip,
                                 c->width > 0 ? img : NULL,
                                 first,
-                                moved,
+                                first + k,
                                 k,
                                 base,
                                 base->threads > 0 ? base->threads
                                                   : (int)sysconf(_SC_NPROCESSORS_ONLN),
-                                4};
+                                MOVE_REPEATS};
         through_daemon(&dc, fig);
     }
     free(first);
@@ -571,8 +644,9 @@ static void print_summary(const case_figures *fig, const int *ran)
         printf("| %-44s | %-22s | %-18s | %-30s |\n", label, b->now, target, got);
         if (b->moved_now) {
             char m[96];
-            snprintf(m, sizeof m, "%.3f s (CPU %.2f), %d + %d it", x->moved, x->moved_cpu,
-                     x->moved_iterations[0], x->moved_iterations[1]);
+            snprintf(m, sizeof m, "%.3f s median of %d moves (first %.3f s, CPU %.2f, %d + %d it)",
+                     x->moved_median, x->moved_n, x->moved, x->moved_cpu, x->moved_iterations[0],
+                     x->moved_iterations[1]);
             printf("| %-44s | %-22s | < %-16.2g | %-30s |\n", "  one constraint moved, state kept",
                    b->moved_now, b->moved_target_s, m);
             snprintf(m, sizeof m, "%.3f s (CPU %.2f), %d + %d it", x->moved_cold, x->moved_cold_cpu,
@@ -595,8 +669,8 @@ static void print_summary(const case_figures *fig, const int *ran)
                    "-", m);
             const bench_daemon_figures *d = &x->daemon;
             if (x->daemon_ran > 0)
-                snprintf(m, sizeof m, "%.3f s (job's own %.3f s; median of %d %.3f s)",
-                         d->moved.wall, d->moved.job_total, d->n_moved, d->moved_median);
+                snprintf(m, sizeof m, "%.3f s median of %d moves (first %.3f s, job's own %.3f s)",
+                         d->moved_median, d->n_moved, d->moved.wall, d->moved.job_total);
             else
                 snprintf(m, sizeof m, "%s",
                          x->daemon_ran < 0 ? "failed (see above)"

@@ -224,7 +224,7 @@ static int upload(gmd *d, const bench_daemon_case *c, char mesh[65], char image[
     return 0;
 }
 
-/* The jobs on a running daemon: first, moved, then the pin back and forth. */
+/* The jobs on a running daemon: first, moved, then the pin moved on along the walk. */
 static int jobs(gmd *d, const bench_daemon_case *c, bench_daemon_figures *out)
 {
     char mesh[65], image[65];
@@ -251,9 +251,16 @@ static int jobs(gmd *d, const bench_daemon_case *c, bench_daemon_figures *out)
     json_decref(job);
     job = NULL;
     walls[n++] = out->moved.wall;
-    for (int r = 0; r < c->repeats && n < 32; r++) {
+    for (int r = 1; r <= c->repeats && n < 32; r++) {
         bench_daemon_job j;
-        if (!(job = run_job(d, r % 2 ? moved : first, &j, out)))
+        char *body = job_body(mesh, image, c->moved + (size_t)r * c->k, c->k, c->params);
+        if (!body) {
+            fail(out, "cannot build the job bodies");
+            goto done;
+        }
+        job = run_job(d, body, &j, out);
+        free(body);
+        if (!job)
             goto done;
         json_decref(job);
         job = NULL;

@@ -23,11 +23,11 @@ typedef struct bench_daemon_case {
     const char *image_path;     /* the image file, uploaded as it is (when resampled is NULL) */
     const gm_image *resampled;  /* non-NULL: upload this (as PNG) instead of the file */
     const gm_constraint *first; /* the first job's constraints */
-    const gm_constraint *moved; /* the moved-pin job's */
+    const gm_constraint *moved; /* the moved-pin jobs': 1 + repeats sets of k, a walk */
     size_t k;
     const gm_params *params; /* sent as the web page sends them: the members not at default */
     int engine_threads;      /* the daemon's engine_threads (the in-process rows' threads) */
-    int repeats;             /* moved-pin jobs after the first one (pin moved back and forth) */
+    int repeats;             /* moved-pin jobs after the first one (the pin moved on each time) */
 } bench_daemon_case;
 
 /* One job, timed by the client and by the daemon's own record. */
