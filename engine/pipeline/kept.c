@@ -208,6 +208,7 @@ gm_status gmi_kept_record(gmi_run *x, gm_error *err)
     x->origin = NULL;
     x->tri_visible = NULL;
     k->camera = x->camera;
+    k->mesh_summary = x->mesh_summary;
     k->complete = !job->initial_only && k->uvpx != NULL;
     return GM_OK;
 }

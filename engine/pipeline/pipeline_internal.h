@@ -39,9 +39,10 @@ typedef struct gmi_kept {
     gm_constraint *cons; /* the constraints in use, their index in the user's list */
     size_t *origin;
     size_t k;
-    gm_camera camera;     /* model camera */
-    uint8_t *tri_visible; /* model camera: per internal triangle */
-    double *uvpx;         /* 2 per vertex: the positions the matching stage left */
+    gm_camera camera;             /* model camera */
+    uint8_t *tri_visible;         /* model camera: per internal triangle */
+    double *uvpx;                 /* 2 per vertex: the positions the matching stage left */
+    gm_mesh_summary mesh_summary; /* of the mesh with mesh_digest (a function of it alone) */
 } gmi_kept;
 
 struct gm_result {

@@ -341,6 +341,19 @@ static void test_unrelated_previous_ignored(void)
     if (rw)
         CHECK(gm_result_info_get(rw)->previous_used == 1 &&
               gm_result_info_get(rw)->stages_skipped == 0);
+    /* the mesh summary (the report's diag and warnings) is taken from a previous result on
+     * the same mesh only: each run's diag is its own mesh's */
+    const gmt_synth *cs[3] = {&b, &d, &a};
+    const gm_result *rs[3] = {rb, rd, rw};
+    for (int i = 0; i < 3; i++) {
+        gm_mesh_summary sm;
+        CHECK(gm_mesh_summarize(cs[i]->mesh, &sm, NULL) == GM_OK);
+        if (rs[i])
+            CHECK_MSG(gm_result_info_get(rs[i])->diag == sm.diagonal,
+                      "run %d: diag %.17g, its mesh's %.17g", i, gm_result_info_get(rs[i])->diag,
+                      sm.diagonal);
+    }
+    CHECK(ra && rd && gm_result_info_get(ra)->diag != gm_result_info_get(rd)->diag);
     gm_result_free(rw), gm_result_free(ri), gm_result_free(rd), gm_result_free(rb);
     gm_result_free(ra);
     gmt_synth_free(&a), gmt_synth_free(&b), gmt_synth_free(&d);
