@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include "core/decimal.h"
 #include "io/io_internal.h"
 
 void gmi_writer_init(gmi_writer *w, const gm_sink *sink)
@@ -72,9 +73,9 @@ static void write_number(gmi_writer *w, char *s, int n)
 void gmi_write_g9(gmi_writer *w, double v)
 {
     char s[40];
-    int n = snprintf(s, sizeof s, "%.9g", v);
-    if (n > 0 && (size_t)n < sizeof s)
-        write_number(w, s, n);
+    int n = gmi_g9(v, s, sizeof s); /* '.' already, whatever the locale */
+    if (n > 0)
+        gmi_write(w, s, (size_t)n);
 }
 
 void gmi_write_exact(gmi_writer *w, double v)

@@ -2,23 +2,16 @@
  * Stage uv (SPEC section 2.6): texture coordinates from the final positions, the faces
  * written with the texture, and the metrics of SPEC section 3 — over every triangle that
  * is written with uv and, separately, over the matched region. Coordinates are rounded
- * here to the 9 significant digits the writers print, so that the metrics describe the
+ * here to the 9 significant digits the writers print (gmi_round9: the value strtod reads
+ * from "%.9g", without the C library's conversions), so that the metrics describe the
  * file a user gets (a sliver of collinear matches became a different sliver after
  * rounding, and conformal_mean could not be reproduced from the written OBJ).
  */
 #include <math.h>
-#include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
+#include "core/decimal.h"
 #include "pipeline/pipeline_internal.h"
-
-static double round9(double v)
-{
-    char b[40];
-    snprintf(b, sizeof b, "%.9g", v);
-    return strtod(b, NULL);
-}
 
 /* uv and their state from the final positions: inside the image only (a position
  * outside would sample whatever the viewer's wrap mode repeats there). */
@@ -35,7 +28,7 @@ static void coordinates(gmi_run *x)
             p[0] = p[1] = GMI_NAN;
             continue;
         }
-        double u = round9(p[0] / (double)x->w), w = round9(1.0 - p[1] / (double)x->h);
+        double u = gmi_round9(p[0] / (double)x->w), w = gmi_round9(1.0 - p[1] / (double)x->h);
         r->uv[2 * v] = u;
         r->uv[2 * v + 1] = w;
         p[0] = u * (double)x->w;

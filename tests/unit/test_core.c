@@ -1,10 +1,15 @@
 /* Status names, error buffers, progress ticking, the membuf sink, allocator hooks, order
- * statistics (percentile and median by selection against a sort). */
+ * statistics (percentile and median by selection against a sort), nine-digit decimals
+ * against snprintf and strtod. */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include <geomask/geomask.h>
 
+#include "core/decimal.h"
 #include "core/dense.h"
 #include "core/internal.h"
 #include "harness.h"
@@ -154,8 +159,75 @@ static void test_percentile_and_median_against_a_sort(void)
     }
 }
 
+/* gmi_g9 prints what snprintf's "%.9g" prints and gmi_round9 reads back what strtod reads
+ * from it, over random bit patterns (every exponent, subnormals, zeros, infinities and NaN
+ * among them), uv-like values, values from floats, integers, powers of ten and their
+ * neighbours, and exact ties of the ninth digit (which snprintf rounds to even). */
+static unsigned long long g9_rng = 0x2545F4914F6CDD1DULL;
+static uint64_t g9_next(void)
+{
+    g9_rng ^= g9_rng << 13, g9_rng ^= g9_rng >> 7, g9_rng ^= g9_rng << 17;
+    return g9_rng;
+}
+
+static int g9_check(double v)
+{
+    char a[40], b[40];
+    int na = gmi_g9(v, a, sizeof a), nb = snprintf(b, sizeof b, "%.9g", v);
+    double ra = gmi_round9(v), rb = strtod(b, NULL);
+    int ok =
+        na == nb && !strcmp(a, b) && (memcmp(&ra, &rb, sizeof ra) == 0 || (isnan(ra) && isnan(rb)));
+    if (!ok)
+        printf("  %.17g: gmi_g9 \"%s\" snprintf \"%s\"; round9 %.17g strtod %.17g\n", v, a, b, ra,
+               rb);
+    return ok;
+}
+
+static void test_g9_matches_snprintf(void)
+{
+    int bad = 0;
+    for (int i = 0; i < 300000 && bad < 5; i++) {
+        uint64_t u = g9_next();
+        double v;
+        memcpy(&v, &u, sizeof v);
+        bad += !g9_check(v);
+        double w = (double)(u >> 11) / 9007199254740992.0; /* [0, 1): uv */
+        bad += !g9_check(w) + !g9_check(-w * 3e3) + !g9_check(w * 1e-6);
+        float f = (float)((double)(int64_t)u / 9.2e18 * 5.0);
+        bad += !g9_check((double)f);
+        bad += !g9_check((double)(int64_t)(u % 4000000000ULL) - 2e9);
+    }
+    for (int p = -40; p <= 40 && bad < 5; p++) {
+        double t = pow(10.0, p);
+        bad += !g9_check(t) + !g9_check(nextafter(t, 0)) + !g9_check(nextafter(t, INFINITY));
+        bad += !g9_check(-t) + !g9_check(9.9999999949999 * t) + !g9_check(9.999999995 * t);
+        bad += !g9_check(9.9999999951 * t) + !g9_check(1.00000000049 * t);
+    }
+    /* ties: ten significant digits ending in 5, exactly representable */
+    static const double ties[] = {1234567.125,
+                                  2.5,
+                                  12345678.25,
+                                  123456789.5,
+                                  987654321.5,
+                                  1.2345678125,
+                                  0.000123456789,
+                                  1e-5,
+                                  99999999.5,
+                                  999999999.5,
+                                  0.0001,
+                                  0.00001,
+                                  1e9,
+                                  123456789e9,
+                                  0.0,
+                                  -0.0};
+    for (size_t i = 0; i < sizeof ties / sizeof ties[0]; i++)
+        bad += !g9_check(ties[i]);
+    bad += !g9_check(INFINITY) + !g9_check(-INFINITY) + !g9_check(NAN) + !g9_check(5e-324);
+    CHECK_EQ_INT(bad, 0);
+}
+
 GMT_MAIN(GMT_CASE(test_status_names_cover_every_value),
          GMT_CASE(test_error_helpers_fill_line_and_element), GMT_CASE(test_stage_names),
          GMT_CASE(test_ticker_rate_limits_and_cancels), GMT_CASE(test_membuf_grows),
          GMT_CASE(test_fault_loop_on_membuf), GMT_CASE(test_system_info_reports_openblas),
-         GMT_CASE(test_percentile_and_median_against_a_sort))
+         GMT_CASE(test_percentile_and_median_against_a_sort), GMT_CASE(test_g9_matches_snprintf))
