@@ -357,49 +357,76 @@ int cli_job_load(cli_job *j, double *seconds)
 /* A run writes at most this many files (SPEC section 4 artifacts + report.json). */
 #define MAX_FILES 16
 
+/* The artifacts open at once (gm_pipeline_write with a concurrent writer opens them all,
+ * then two threads write them, each file from one), each with its temp file. */
+typedef struct open_file {
+    FILE *f;
+    char name[64];
+    char tmp[4096], path[4096];
+} open_file;
+
 typedef struct dir_writer {
     const char *dir;
-    FILE *f;
-    char tmp[4096], path[4096];
+    open_file open[MAX_FILES];
     size_t n; /* finished temp files, renamed by dw_commit */
     char done_tmp[MAX_FILES][4096], done_path[MAX_FILES][4096];
 } dir_writer;
 
 static int file_write(void *user, const void *data, size_t size)
 {
-    dir_writer *w = user;
-    return fwrite(data, 1, size, w->f) == size ? 0 : -1;
+    open_file *o = user;
+    return fwrite(data, 1, size, o->f) == size ? 0 : -1;
 }
 
 static gm_status dw_open(void *user, const char *name, gm_sink *sink, gm_error *err)
 {
     dir_writer *w = user;
-    snprintf(w->path, sizeof w->path, "%s/%s", w->dir, name);
-    snprintf(w->tmp, sizeof w->tmp, "%s/.%s.tmp%ld", w->dir, name, (long)getpid());
-    w->f = w->n < MAX_FILES ? fopen(w->tmp, "wb") : NULL;
-    if (!w->f) {
-        snprintf(err->msg, sizeof err->msg, "cannot create %.200s: %s", w->path, strerror(errno));
+    size_t at = 0, busy = 0;
+    while (at < MAX_FILES && w->open[at].f)
+        at++;
+    for (size_t i = 0; i < MAX_FILES; i++)
+        busy += w->open[i].f != NULL;
+    open_file *o = at < MAX_FILES ? &w->open[at] : NULL;
+    if (!o || w->n + busy >= MAX_FILES || strlen(name) >= sizeof o->name) {
+        snprintf(err->msg, sizeof err->msg, "cannot create %.150s/%.40s: too many files", w->dir,
+                 name);
         return GM_E_CALLBACK;
     }
-    *sink = (gm_sink){file_write, w};
+    snprintf(o->name, sizeof o->name, "%s", name);
+    snprintf(o->path, sizeof o->path, "%s/%s", w->dir, name);
+    snprintf(o->tmp, sizeof o->tmp, "%s/.%s.tmp%ld", w->dir, name, (long)getpid());
+    o->f = fopen(o->tmp, "wb");
+    if (!o->f) {
+        snprintf(err->msg, sizeof err->msg, "cannot create %.200s: %s", o->path, strerror(errno));
+        return GM_E_CALLBACK;
+    }
+    *sink = (gm_sink){file_write, o};
     return GM_OK;
 }
 
 static gm_status dw_close(void *user, const char *name, int ok, gm_error *err)
 {
     dir_writer *w = user;
-    (void)name;
-    int closed = fclose(w->f) == 0;
-    w->f = NULL;
-    if (!ok || !closed) {
-        if (err && ok)
-            snprintf(err->msg, sizeof err->msg, "cannot write %.200s: %s", w->path,
-                     strerror(errno));
-        unlink(w->tmp);
+    open_file *o = NULL;
+    for (size_t i = 0; i < MAX_FILES && !o; i++)
+        if (w->open[i].f && !strcmp(w->open[i].name, name))
+            o = &w->open[i];
+    if (!o) {
+        if (err)
+            snprintf(err->msg, sizeof err->msg, "%.60s was not open", name);
         return GM_E_CALLBACK;
     }
-    memcpy(w->done_tmp[w->n], w->tmp, sizeof w->tmp);
-    memcpy(w->done_path[w->n++], w->path, sizeof w->path);
+    int closed = fclose(o->f) == 0;
+    o->f = NULL;
+    if (!ok || !closed) {
+        if (err && ok)
+            snprintf(err->msg, sizeof err->msg, "cannot write %.200s: %s", o->path,
+                     strerror(errno));
+        unlink(o->tmp);
+        return GM_E_CALLBACK;
+    }
+    memcpy(w->done_tmp[w->n], o->tmp, sizeof o->tmp);
+    memcpy(w->done_path[w->n++], o->path, sizeof o->path);
     return GM_OK;
 }
 
@@ -448,7 +475,7 @@ static int dw_add(dir_writer *w, const char *name, const char *text)
     }
     int ok = sink.write(sink.user, text, strlen(text)) == 0;
     if (dw_close(w, name, ok, &e) != GM_OK) {
-        fprintf(stderr, "geomask: cannot write %s\n", w->path);
+        fprintf(stderr, "geomask: cannot write %s/%s\n", w->dir, name);
         return -1;
     }
     return 0;
@@ -501,7 +528,7 @@ int cli_job_run(cli_job *j, int initial_only)
         st = out_of_memory(&e);
     if (st == GM_OK) {
         w->dir = j->out_dir;
-        gm_artifact_writer aw = {w, dw_open, dw_close};
+        gm_artifact_writer aw = {w, dw_open, dw_close, 1};
         st = gm_pipeline_write(r, &job, &aw, &pr, &e);
     }
     cli_progress_done(&bar);

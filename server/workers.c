@@ -139,9 +139,13 @@ static void jc_store(void *user, const gm_geofield_header *key, const float *fie
 
 /* ------------------------------------------------------------------ artifacts */
 
+/* The job's artifacts as blobs. gm_pipeline_write keeps several open at once (concurrent
+ * writer: their sinks are written from two threads, each blob writer from one), so each
+ * open one has its slot, found again by name at its close. */
 typedef struct art_writer {
     blobs *b;
-    blobs_writer *bw;
+    blobs_writer *open[API_MAX_ARTIFACTS];
+    char open_name[API_MAX_ARTIFACTS][sizeof(((api_artifact *)0)->name)];
     api_artifact arts[API_MAX_ARTIFACTS];
     size_t n;
 } art_writer;
@@ -171,14 +175,23 @@ static gm_status aw_open(void *user, const char *name, gm_sink *sink, gm_error *
 {
     art_writer *a = user;
     srv_error e;
-    if (a->n == API_MAX_ARTIFACTS || !(a->bw = malloc(sizeof *a->bw)) ||
-        blobs_writer_open(a->b, a->bw, &e) != SRV_OK) {
-        free(a->bw);
-        a->bw = NULL;
+    size_t at = API_MAX_ARTIFACTS, open = 0;
+    for (size_t i = API_MAX_ARTIFACTS; i-- > 0;) {
+        open += a->open[i] != NULL;
+        if (!a->open[i])
+            at = i; /* the first free one */
+    }
+    blobs_writer *bw = NULL;
+    if (a->n + open >= API_MAX_ARTIFACTS || at == API_MAX_ARTIFACTS ||
+        strlen(name) >= sizeof a->open_name[0] || !(bw = malloc(sizeof *bw)) ||
+        blobs_writer_open(a->b, bw, &e) != SRV_OK) {
+        free(bw);
         snprintf(err->msg, sizeof err->msg, "cannot create artifact %s", name);
         return GM_E_CALLBACK;
     }
-    *sink = (gm_sink){aw_sink, a->bw};
+    a->open[at] = bw;
+    snprintf(a->open_name[at], sizeof a->open_name[at], "%s", name);
+    *sink = (gm_sink){aw_sink, bw};
     return GM_OK;
 }
 
@@ -186,13 +199,23 @@ static gm_status aw_close(void *user, const char *name, int ok, gm_error *err)
 {
     art_writer *a = user;
     srv_error e;
+    size_t at = 0;
+    while (at < API_MAX_ARTIFACTS && !(a->open[at] && !strcmp(a->open_name[at], name)))
+        at++;
+    if (at == API_MAX_ARTIFACTS) {
+        if (err)
+            snprintf(err->msg, sizeof err->msg, "artifact %.40s was not open", name);
+        return GM_E_CALLBACK;
+    }
+    blobs_writer *bw = a->open[at];
+    a->open[at] = NULL;
     gm_status st = GM_OK;
     api_artifact *art = &a->arts[a->n];
     uint64_t size = 0;
     if (!ok) {
-        blobs_writer_abort(a->bw);
+        blobs_writer_abort(bw);
         st = GM_E_CALLBACK;
-    } else if (blobs_writer_commit(a->bw, art->sha256, &size, &e) != SRV_OK) {
+    } else if (blobs_writer_commit(bw, art->sha256, &size, &e) != SRV_OK) {
         if (err)
             snprintf(err->msg, sizeof err->msg, "artifact %.40s: %.200s", name, e.msg);
         st = GM_E_CALLBACK;
@@ -202,8 +225,7 @@ static gm_status aw_close(void *user, const char *name, int ok, gm_error *err)
         art->size = (int64_t)size;
         a->n++;
     }
-    free(a->bw);
-    a->bw = NULL;
+    free(bw);
     return st;
 }
 
@@ -353,8 +375,8 @@ static gm_status execute(srv_workers *w, run *r, outcome *o, gm_result **res, gm
     }
     o->art.b = w->b;
     if (st == GM_OK)
-        st = gm_pipeline_write(*res, &job, &(gm_artifact_writer){&o->art, aw_open, aw_close}, &pr,
-                               e);
+        st = gm_pipeline_write(*res, &job, &(gm_artifact_writer){&o->art, aw_open, aw_close, 1},
+                               &pr, e);
     if (st != GM_OK)
         return st;
     o->info = gm_result_info_get(*res);

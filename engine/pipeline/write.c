@@ -1,5 +1,15 @@
-/* The artifacts of SPEC section 4 through the caller's sinks (report.json is the caller's). */
+/*
+ * The artifacts of SPEC section 4 through the caller's sinks (report.json is the caller's).
+ *
+ * With a concurrent writer (gm_artifact_writer.concurrent) two threads share the artifacts,
+ * each taking the next one from a list sorted by size, largest first: formatting, hashing
+ * and the system calls of one artifact run beside another's (measured through geomaskd on
+ * Igea 33K at 512², all outputs: the write stage 0.11 s one at a time, most of it the two
+ * 12.8 MB surfaces). Opens and closes stay on the calling thread, in the order a
+ * sequential write has, so the artifacts are listed the same way.
+ */
 #include <math.h>
+#include <stdatomic.h>
 
 #include <geomask/io.h>
 #include <geomask/relief.h>
@@ -141,6 +151,95 @@ static gm_status write_relief(gm_result *r, const gm_job *job, const gm_artifact
     return st;
 }
 
+typedef struct write_item {
+    unsigned mask;
+    const char *name;
+    write_fn fn;
+    int rank; /* 0 = the largest: taken first */
+} write_item;
+
+enum { MAX_ITEMS = 8 };
+
+typedef struct share {
+    const gm_result *r;
+    const gm_job *job;
+    const write_item *item[MAX_ITEMS];
+    gm_sink sink[MAX_ITEMS];
+    gm_status st[MAX_ITEMS];
+    gm_error err[MAX_ITEMS];
+    size_t n;
+    atomic_size_t next; /* the next item to take, in order of size */
+    size_t order[MAX_ITEMS];
+} share;
+
+static void take_items(share *s)
+{
+    for (size_t q; (q = atomic_fetch_add(&s->next, 1)) < s->n;) {
+        size_t i = s->order[q];
+        gm_error_clear(&s->err[i]);
+        s->st[i] = s->item[i]->fn(s->r, s->job, &s->sink[i], &s->err[i]);
+    }
+}
+
+static void *take_main(void *arg)
+{
+    take_items(arg);
+    return NULL;
+}
+
+/* Every item opened, written on two threads, closed; the first failure (in list order) is
+ * the one reported. */
+static gm_status write_shared(const gm_result *r, const gm_job *job, const gm_artifact_writer *w,
+                              const write_item *const *item, size_t n, gmi_ticker *tk,
+                              gm_error *err)
+{
+    share *s = gmi_calloc(1, sizeof *s);
+    if (!s)
+        return gmi_error_nomem(err, "artifacts");
+    s->r = r;
+    s->job = job;
+    s->n = n;
+    atomic_init(&s->next, 0);
+    size_t opened = 0;
+    gm_status st = GM_OK;
+    for (; opened < n && st == GM_OK; opened++) {
+        s->item[opened] = item[opened];
+        if ((st = w->open(w->user, item[opened]->name, &s->sink[opened], err)) != GM_OK)
+            break;
+    }
+    if (st == GM_OK) {
+        for (size_t i = 0; i < n; i++) /* by rank: a stable insertion sort of n <= 8 */
+            s->order[i] = i;
+        for (size_t i = 1; i < n; i++)
+            for (size_t j = i; j > 0 && item[s->order[j]]->rank < item[s->order[j - 1]]->rank;
+                 j--) {
+                size_t t = s->order[j];
+                s->order[j] = s->order[j - 1];
+                s->order[j - 1] = t;
+            }
+        gmi_thread th;
+        int helper = n > 1 && gmi_thread_create(&th, take_main, s) == 0;
+        take_items(s);
+        if (helper)
+            gmi_thread_join(&th);
+    }
+    gm_status first = st;
+    for (size_t i = 0; i < opened; i++) {
+        int ok = st == GM_OK && s->st[i] == GM_OK;
+        if (first == GM_OK && !ok) {
+            first = s->st[i];
+            *err = s->err[i];
+        }
+        gm_status c = w->close(w->user, item[i]->name, ok, ok ? err : NULL);
+        if (first == GM_OK && c != GM_OK)
+            first = c;
+        if (first == GM_OK)
+            first = gmi_tick_force(tk, (double)(i + 1) / (double)n);
+    }
+    gmi_free(s);
+    return first;
+}
+
 gm_status gm_pipeline_write(gm_result *r, const gm_job *job, const gm_artifact_writer *w,
                             const gm_progress *progress, gm_error *err)
 {
@@ -151,18 +250,14 @@ gm_status gm_pipeline_write(gm_result *r, const gm_job *job, const gm_artifact_w
         o &= ~(unsigned)(GM_OUTPUT_TEXTURED_OBJ | GM_OUTPUT_TEXTURED_GLB | GM_OUTPUT_RELIEF_GLB);
     if (job->params.relief_amplitude == 0) /* relief only when asked for */
         o &= ~(unsigned)(GM_OUTPUT_RELIEF_PLY | GM_OUTPUT_RELIEF_GLB);
-    const struct {
-        unsigned mask;
-        const char *name;
-        write_fn fn;
-    } items[] = {
-        {GM_OUTPUT_SURFACE, "surface.ply", write_surface},
-        {GM_OUTPUT_INITIAL, "initial.ply", write_initial},
-        {GM_OUTPUT_TEXTURED_OBJ, "textured.obj", write_obj},
-        {GM_OUTPUT_TEXTURED_OBJ, "textured.mtl", write_mtl},
-        {GM_OUTPUT_TEXTURED_OBJ | GM_OUTPUT_TEXTURED_PLY, "texture.png", write_texture},
-        {GM_OUTPUT_TEXTURED_PLY, "textured.ply", write_ply},
-        {GM_OUTPUT_TEXTURED_GLB, "textured.glb", write_glb},
+    static const write_item items[] = {
+        {GM_OUTPUT_SURFACE, "surface.ply", write_surface, 0},
+        {GM_OUTPUT_INITIAL, "initial.ply", write_initial, 1},
+        {GM_OUTPUT_TEXTURED_OBJ, "textured.obj", write_obj, 2},
+        {GM_OUTPUT_TEXTURED_OBJ, "textured.mtl", write_mtl, 6},
+        {GM_OUTPUT_TEXTURED_OBJ | GM_OUTPUT_TEXTURED_PLY, "texture.png", write_texture, 5},
+        {GM_OUTPUT_TEXTURED_PLY, "textured.ply", write_ply, 4},
+        {GM_OUTPUT_TEXTURED_GLB, "textured.glb", write_glb, 3},
     };
     gmi_ticker tk;
     gmi_ticker_init(&tk, progress, GM_STAGE_WRITE);
@@ -176,12 +271,20 @@ gm_status gm_pipeline_write(gm_result *r, const gm_job *job, const gm_artifact_w
     if (st == GM_OK && (o & textured))
         st = texture_png(r, job, err);
     size_t n = sizeof items / sizeof items[0];
-    for (size_t i = 0; i < n && st == GM_OK; i++) {
-        if (!(o & items[i].mask))
-            continue;
-        st = write_one(r, job, w, items[i].name, items[i].fn, err);
-        if (st == GM_OK)
-            st = gmi_tick_force(&tk, (double)(i + 1) / (double)n);
+    _Static_assert(sizeof items / sizeof items[0] <= MAX_ITEMS, "MAX_ITEMS");
+    const write_item *sel[MAX_ITEMS];
+    size_t ns = 0;
+    for (size_t i = 0; i < n; i++)
+        if (o & items[i].mask)
+            sel[ns++] = &items[i];
+    if (st == GM_OK && w->concurrent && ns > 1) {
+        st = write_shared(r, job, w, sel, ns, &tk, err);
+    } else {
+        for (size_t i = 0; i < ns && st == GM_OK; i++) {
+            st = write_one(r, job, w, sel[i]->name, sel[i]->fn, err);
+            if (st == GM_OK)
+                st = gmi_tick_force(&tk, (double)(i + 1) / (double)ns);
+        }
     }
     if (st == GM_OK && (o & (GM_OUTPUT_RELIEF_PLY | GM_OUTPUT_RELIEF_GLB)))
         st = write_relief(r, job, w, o, err);

@@ -54,7 +54,7 @@ static void check_cloud_artifacts(gm_result *r, const gm_job *j)
 {
     files f;
     memset(&f, 0, sizeof f);
-    gm_artifact_writer w = {&f, open_artifact, close_artifact};
+    gm_artifact_writer w = {&f, open_artifact, close_artifact, 0};
     gm_error e;
     CHECK_OK(gm_pipeline_write(r, j, &w, NULL, &e), &e);
     CHECK_MSG(!strstr(f.names, "textured.obj") && !strstr(f.names, "textured.mtl") &&

@@ -228,7 +228,7 @@ static void check_case(gmt_synth_params p, const char *name, gm_model expect)
     CHECK_OK(gm_pipeline_run(&j, NULL, &r, &e), &e);
     files f;
     memset(&f, 0, sizeof f);
-    gm_artifact_writer w = {&f, open_artifact, close_artifact};
+    gm_artifact_writer w = {&f, open_artifact, close_artifact, 0};
     if (r)
         CHECK_OK(gm_pipeline_write(r, &j, &w, NULL, &e), &e);
     obj_uv o = {NULL, NULL, 0, 0};

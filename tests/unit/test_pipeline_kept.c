@@ -393,10 +393,20 @@ static void written_free(written *w)
     w->n = 0;
 }
 
+static gm_status write_with(gm_result *r, const gm_job *j, written *w, int concurrent)
+{
+    memset(w, 0, sizeof *w);
+    gm_artifact_writer aw = {w, w_open, w_close, concurrent};
+    gm_status st = gm_pipeline_write(r, j, &aw, NULL, NULL);
+    if (st != GM_OK)
+        written_free(w);
+    return st;
+}
+
 static gm_status write_all(gm_result *r, const gm_job *j, written *w)
 {
     memset(w, 0, sizeof *w);
-    gm_artifact_writer aw = {w, w_open, w_close};
+    gm_artifact_writer aw = {w, w_open, w_close, 0};
     gm_status st = gm_pipeline_write(r, j, &aw, NULL, NULL);
     if (st != GM_OK)
         written_free(w);
@@ -496,6 +506,76 @@ static void test_texture_from_kept(void)
 /* Every allocation of a restored run and its artifacts (the texture copied from the kept
  * result) failing in turn: GM_E_NOMEM, nothing leaked, the kept result untouched (the
  * last loop round succeeds on it). */
+
+/* A concurrent writer (two threads share the artifacts) gets the same artifacts, in the
+ * same order, byte for byte, as one written one at a time; when one sink fails, the write
+ * fails with that artifact's error, and every artifact opened is closed, the failed one
+ * with ok = 0. */
+typedef struct failing {
+    int opens, closes, closed_bad;
+    const char *bad_name;
+    gm_membuf buf[ARTIFACTS_MAX];
+} failing;
+
+static int fail_sink(void *user, const void *data, size_t size)
+{
+    (void)user, (void)data, (void)size;
+    return -1;
+}
+
+static gm_status f_open(void *user, const char *name, gm_sink *sink, gm_error *err)
+{
+    (void)err;
+    failing *f = user;
+    if (f->opens == ARTIFACTS_MAX)
+        return GM_E_INVALID_ARG;
+    *sink =
+        !strcmp(name, f->bad_name) ? (gm_sink){fail_sink, NULL} : gm_membuf_sink(&f->buf[f->opens]);
+    f->opens++;
+    return GM_OK;
+}
+
+static gm_status f_close(void *user, const char *name, int ok, gm_error *err)
+{
+    (void)err;
+    failing *f = user;
+    f->closes++;
+    f->closed_bad += !ok && !strcmp(name, f->bad_name);
+    return ok ? GM_OK : GM_E_CALLBACK;
+}
+
+static void test_concurrent_writer(void)
+{
+    gmt_synth c = make_case(48, 8, 300);
+    gm_job j = job_of(&c, GM_SOLVER_DIRECT);
+    gm_result *r = run(&j);
+    written one, two;
+    CHECK(r && write_with(r, &j, &one, 0) == GM_OK && write_with(r, &j, &two, 1) == GM_OK);
+    CHECK(one.n == two.n && one.n >= 7);
+    for (int i = 0; i < one.n && i < two.n; i++)
+        CHECK_MSG(!strcmp(one.name[i], two.name[i]) && same_bytes(&one.buf[i], &two.buf[i]),
+                  "artifact %d: %s alone, %s shared, or different bytes", i, one.name[i],
+                  two.name[i]);
+    static const char *bad[] = {"surface.ply", "textured.obj", "textured.glb"};
+    for (int b = 0; b < 3 && r; b++) {
+        failing f;
+        memset(&f, 0, sizeof f);
+        f.bad_name = bad[b];
+        gm_artifact_writer aw = {&f, f_open, f_close, 1};
+        gm_error e;
+        gm_error_clear(&e);
+        CHECK_MSG(gm_pipeline_write(r, &j, &aw, NULL, &e) != GM_OK, "%s failed unseen", bad[b]);
+        CHECK_MSG(f.opens == one.n && f.closes == f.opens && f.closed_bad == 1,
+                  "%s: %d opened, %d closed, bad one closed failed %d times", bad[b], f.opens,
+                  f.closes, f.closed_bad);
+        for (int i = 0; i < ARTIFACTS_MAX; i++)
+            gm_membuf_free(&f.buf[i]);
+    }
+    written_free(&one), written_free(&two);
+    gm_result_free(r);
+    gmt_synth_free(&c);
+}
+
 static gmt_synth fault_case;
 static gm_result *fault_previous;
 
@@ -526,7 +606,7 @@ static gm_status fault_body(void *ctx)
     if (r)
         CHECK_EQ_INT(gm_result_info_get(r)->stages_skipped, RESTORED);
     size_t bytes = 0;
-    gm_artifact_writer aw = {&bytes, count_open, w_close};
+    gm_artifact_writer aw = {&bytes, count_open, w_close, 0};
     if (st == GM_OK)
         st = gm_pipeline_write(r, &j, &aw, NULL, NULL);
     gm_result_free(r);
@@ -551,4 +631,4 @@ static void test_allocation_failures_restored(void)
 GMT_MAIN(GMT_CASE(test_omega_only_direct), GMT_CASE(test_omega_only_multigrid),
          GMT_CASE(test_changed_input_direct), GMT_CASE(test_changed_input_multigrid),
          GMT_CASE(test_unrelated_previous_ignored), GMT_CASE(test_allocation_failures_restored),
-         GMT_CASE(test_texture_from_kept))
+         GMT_CASE(test_texture_from_kept), GMT_CASE(test_concurrent_writer))

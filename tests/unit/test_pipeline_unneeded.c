@@ -70,7 +70,7 @@ static const gm_membuf *artifact(const written *w, const char *name)
 static void write_all(gm_result *r, const gm_job *j, written *w)
 {
     memset(w, 0, sizeof *w);
-    gm_artifact_writer aw = {w, w_open, w_close};
+    gm_artifact_writer aw = {w, w_open, w_close, 0};
     gm_error e;
     CHECK_OK(gm_pipeline_write(r, j, &aw, NULL, &e), &e);
 }

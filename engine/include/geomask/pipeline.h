@@ -304,6 +304,12 @@ typedef struct gm_artifact_writer {
     gm_status (*open)(void *user, const char *name, gm_sink *sink, gm_error *err);
     /* Finish `name`; ok = 0 when writing failed (the writer should discard the file). */
     gm_status (*close)(void *user, const char *name, int ok, gm_error *err);
+    /* Nonzero: the writer keeps several artifacts open at once and their sinks may be
+     * written at the same time from two threads (each sink from one thread). Then
+     * gm_pipeline_write opens every artifact first, writes them on two threads, and closes
+     * them, all opens and closes on the calling thread in the same order as without. 0:
+     * one artifact at a time (open, write, close) on the calling thread. */
+    int concurrent;
 } gm_artifact_writer;
 
 /* Write the artifacts selected by job->params.outputs (except report.json) and record the
