@@ -13,6 +13,11 @@ import { ParamForm } from './params.js';
 
 const $ = (id) => document.getElementById(id);
 const RERUN_PAUSE_MS = 450; // an edit waits this long for the next one before re-running
+// A re-run on an edit asks for every artifact but initial.ply, which the page does not show:
+// with the camera model the initial deformation is then not needed at all (SPEC section 3,
+// stages_skipped "not needed"; 0.09 s of a moved pin on Igea 33K at 512²). Its downloads
+// offer initial.ply through one more run with every output, as the Run button makes.
+const LIVE_OUTPUTS = ['surface.ply', 'textured.obj', 'textured.ply', 'textured.glb', 'relief.ply', 'relief.glb'];
 
 const state = { mesh: null, image: null, ranOnce: false, timer: 0, report: null, shown: null };
 
@@ -175,18 +180,21 @@ async function refreshLists() {
 }
 
 // ---- runs ----
-function submission() {
+function submission(live) {
   if (!state.mesh || !state.image) throw new Error('choose a mesh and an image first');
   const c = pairs.toJSON().constraints;
   if (c.length < 3) throw new Error(`at least 3 pairs are needed (${c.length} so far)`);
-  return { mesh: state.mesh.id, image: state.image.id, constraints: c, params: form.values() };
+  const params = form.values();
+  if (live) params.outputs = LIVE_OUTPUTS;
+  return { mesh: state.mesh.id, image: state.image.id, constraints: c, params };
 }
 
-async function run(why) {
+// live: a re-run on an edit (LIVE_OUTPUTS); otherwise every artifact.
+async function run(why, live = false) {
   clearTimeout(state.timer);
   let sub;
   try {
-    sub = submission();
+    sub = submission(live);
   } catch (e) {
     setStatus(e.message);
     return;
@@ -207,7 +215,7 @@ async function run(why) {
 function edited(what) {
   if (!state.ranOnce || !$('live').checked) return;
   clearTimeout(state.timer);
-  state.timer = setTimeout(() => run(`${what} changed`), RERUN_PAUSE_MS);
+  state.timer = setTimeout(() => run(`${what} changed`, true), RERUN_PAUSE_MS);
 }
 
 async function finished(job) {
@@ -287,6 +295,7 @@ function wire() {
   $('image-in').addEventListener('click', () => imageView.zoomBy(1.5));
   $('image-out').addEventListener('click', () => imageView.zoomBy(1 / 1.5));
   $('run-button').addEventListener('click', () => run());
+  document.addEventListener('run-every-output', () => run('every output'));
   $('pairs-file').addEventListener('change', async (e) => {
     const f = e.target.files[0];
     e.target.value = '';

@@ -112,9 +112,13 @@ function runLine(job, report) {
     ? Object.entries(svc.from_cache).filter(([, v]) => v === true).map(([k]) => k.replace(/_/g, ' '))
     : [];
   if (reused.length) parts.push(`reused: ${reused.join(', ')}`);
-  const skipped = report.stages_skipped;
-  if (Array.isArray(skipped) && skipped.length)
-    parts.push(`kept state: ${skipped.length} stage${skipped.length === 1 ? '' : 's'} skipped (${skipped.join(', ')})`);
+  const skipped = Array.isArray(report.stages_skipped) ? report.stages_skipped : [];
+  const why = report.stages_skipped_reasons || {};
+  const kept = skipped.filter((s) => why[s] !== 'not needed');
+  const unneeded = skipped.filter((s) => why[s] === 'not needed');
+  if (kept.length)
+    parts.push(`kept state: ${kept.length} stage${kept.length === 1 ? '' : 's'} skipped (${kept.join(', ')})`);
+  if (unneeded.length) parts.push(`not needed: ${unneeded.join(', ')}`);
   line.textContent = `Job ${job.id} ${parts.join(' · ')}`;
 }
 
@@ -133,6 +137,19 @@ function downloads(job) {
     e.append(link, ` ${(a.size / 1024).toFixed(a.size < 10240 ? 1 : 0)} KiB`);
     return e;
   });
+  // a re-run on an edit leaves initial.ply out (app.js LIVE_OUTPUTS): offer it by a run
+  // that makes every artifact
+  if (!(job.artifacts || []).some((a) => a.name === 'initial.ply')) {
+    const e = document.createElement('li');
+    const b = document.createElement('button');
+    b.type = 'button';
+    b.id = 'make-initial';
+    b.textContent = 'initial.ply';
+    b.title = 'Not made by a re-run on an edit: run again with every artifact';
+    b.addEventListener('click', () => b.dispatchEvent(new CustomEvent('run-every-output', { bubbles: true })));
+    e.append(b, ' not made by a re-run on an edit: click to run again with every artifact');
+    items.push(e);
+  }
   $('downloads').replaceChildren(...items);
 }
 

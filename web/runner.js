@@ -125,22 +125,33 @@ export class Runner {
     this.status.textContent = `job ${job.id}: ${job.status}${where}`;
   }
 
-  // After a run: each stage's seconds from report.json, and the stages whose results were
-  // taken from the kept state of an earlier run (report.json stages_skipped: after a
-  // change of ω or σ alone, every stage before deform_final), shown as "kept".
+  // After a run: each stage's seconds from report.json, and the stages that did not run
+  // (report.json stages_skipped): "kept" when their results were taken from the kept state
+  // of an earlier run (after a change of ω or σ alone, every stage before deform_final),
+  // "not needed" when nothing the job asked for reads them (the camera model's initial
+  // deformation when initial.ply is not asked for, as on a re-run on an edit).
   timings(report) {
     const t = (report && report.timings) || {};
-    const kept = new Set((report && report.stages_skipped) || []);
+    const skipped = new Set((report && report.stages_skipped) || []);
+    const why = (report && report.stages_skipped_reasons) || {};
     for (const s of this.stages) {
       const li = this.rows.get(s);
-      li.classList.toggle('kept', kept.has(s));
-      if (kept.has(s)) li.classList.remove('done');
-      li.querySelector('.t').textContent = kept.has(s)
-        ? 'kept'
-        : typeof t[s] === 'number'
-          ? seconds(t[s])
+      const unneeded = skipped.has(s) && why[s] === 'not needed';
+      li.classList.toggle('kept', skipped.has(s) && !unneeded);
+      li.classList.toggle('unneeded', unneeded);
+      if (skipped.has(s)) li.classList.remove('done');
+      li.querySelector('.t').textContent = unneeded
+        ? 'not needed'
+        : skipped.has(s)
+          ? 'kept'
+          : typeof t[s] === 'number'
+            ? seconds(t[s])
+            : '';
+      li.title = unneeded
+        ? 'not run: nothing this job asked for reads it (the camera model needs no initial surface unless initial.ply is asked for)'
+        : skipped.has(s)
+          ? 'not recomputed: taken from the previous run on this mesh and image'
           : '';
-      li.title = kept.has(s) ? 'not recomputed: taken from the previous run on this mesh and image' : '';
     }
   }
 }

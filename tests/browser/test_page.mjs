@@ -330,6 +330,17 @@ try {
   check(hits > 0 && hits === movedReport.cache.hits, 'the new job reports cache hits, and the page shows them', `${hits} shown, ${movedReport.cache.hits} in report.json`);
   const row0 = (await tableRows())[0];
   check(Math.abs(Number(row0[2].split(',')[0]) - (c0.pixel[0] + 6)) < 0.75, 'the table shows the moved pixel', row0[2]);
+  // a re-run on an edit asks for every artifact but initial.ply: the camera model then
+  // skips the initial deformation, the stage bar says so, and the downloads offer it
+  const movedJob = await (await authed(`/v1/jobs/${moved.id}`)).json();
+  const movedNames = (movedJob.artifacts || []).map((a) => a.name);
+  const movedReasons = movedReport.stages_skipped_reasons || {};
+  const initialRow = await text('#stages li[data-stage=deform_initial] .t');
+  check(!movedNames.includes('initial.ply') && movedNames.includes('textured.glb') && movedNames.includes('surface.ply'),
+    'the re-run on the moved pin made every artifact but initial.ply', `[${movedNames}]`);
+  check(movedReport.model.used === 'camera' && movedReasons.deform_initial === 'not needed' && initialRow === 'not needed',
+    'the camera model skipped the initial deformation, and the page says it was not needed', `${movedReport.model.used}; reason ${movedReasons.deform_initial}; shown "${initialRow}"`);
+  check(await page.isVisible('#make-initial'), 'the downloads offer initial.ply by a run with every artifact', await text('#downloads'));
   await shot('moved');
 
   // 09 ω alone: another job, which takes every stage before deform_final from the kept
@@ -340,12 +351,26 @@ try {
   const omegaReport = await (await authed(`/v1/jobs/${omega.id}/artifacts/report.json`)).json();
   const skipped = omegaReport.stages_skipped || [];
   const keptStages = ['deform_initial', 'geodesics_mesh', 'geodesics_image', 'matching'];
-  const shownKept = await page.$$eval('#stages li.kept', (l) => l.map((e) => `${e.dataset.stage}:${e.querySelector('.t').textContent}`));
+  const shownKept = await page.$$eval('#stages li.kept, #stages li.unneeded', (l) => l.map((e) => `${e.dataset.stage}:${e.querySelector('.t').textContent}`));
+  // deform_initial was not needed by the moved-pin job this one takes its stages from
+  const omegaReasons = omegaReport.stages_skipped_reasons || {};
+  const expectShown = keptStages.map((s) => `${s}:${omegaReasons[s] === 'not needed' ? 'not needed' : 'kept'}`);
   check(omega.status === 'succeeded' && omegaReport.params.omega === 2, 'ω = 2 ran a job with omega 2', `${omega.status} ${omegaReport.params.omega}`);
   check(JSON.stringify(skipped) === JSON.stringify(keptStages), 'ω alone re-ran only the final deformation (report stages_skipped)', `[${skipped}]`);
-  check(JSON.stringify(shownKept) === JSON.stringify(keptStages.map((s) => `${s}:kept`)), 'the page shows those stages as kept',
-    `shown [${shownKept}], report [${skipped}]`);
+  check(JSON.stringify(shownKept) === JSON.stringify(expectShown) && omegaReasons.geodesics_mesh === 'kept',
+    'the page shows those stages as kept (the initial deformation as not needed)', `shown [${shownKept}], report [${skipped}] ${JSON.stringify(omegaReasons)}`);
   await shot('omega');
+
+  // 09a initial.ply on demand: a run with every artifact, the initial deformation run
+  await page.click('#make-initial');
+  const full = await waitJob(omega.id);
+  const fullJob = await (await authed(`/v1/jobs/${full.id}`)).json();
+  const fullReport = await (await authed(`/v1/jobs/${full.id}/artifacts/report.json`)).json();
+  const fullNames = (fullJob.artifacts || []).map((a) => a.name);
+  await page.waitForFunction(() => document.querySelector('#downloads a[download="initial.ply"]'), null, { timeout: 30000 }).catch(() => {});
+  check(full.status === 'succeeded' && fullNames.includes('initial.ply') && !(fullReport.stages_skipped || []).includes('deform_initial') &&
+    (await page.$$('#downloads a[download="initial.ply"]')).length === 1 && !(await page.isVisible('#make-initial')),
+  'the button ran a job with initial.ply (its initial deformation run), now offered for download', `${full.status} [${fullNames}] skipped [${fullReport.stages_skipped}]`);
 
   // 09b the relief parameters show from the OpenAPI document with their tooltips; a relief
   // amplitude runs a job whose relief.ply and relief.glb are offered as downloads
@@ -355,7 +380,7 @@ try {
   }
   await page.fill('#param-relief_amplitude', '2');
   await page.locator('#param-relief_amplitude').dispatchEvent('change');
-  const relief = await waitJob(omega.id);
+  const relief = await waitJob(full.id);
   const reliefJob = await (await authed(`/v1/jobs/${relief.id}`)).json();
   const names = (reliefJob.artifacts || []).map((a) => a.name);
   await page.waitForFunction(() => document.querySelector('#downloads a[download="relief.glb"]'), null, { timeout: 30000 }).catch(() => {});
