@@ -184,6 +184,8 @@ typedef struct case_figures {
     double moved_cold, moved_cold_cpu, omega_cold, omega_cold_cpu;
     double moved_uv_max, moved_uv_p99, omega_uv_max; /* px, kept against cold */
     double moved_min, moved_median;                  /* the moved pin repeated (repeat_moves) */
+    double moved_all;    /* one more move with every output (initial.ply too) */
+    size_t moved_fields; /* the first move's computed distance fields */
     int moved_n;
     size_t moved_one_only, omega_one_only; /* vertices with uv in one of the two runs */
     char solver[16], model[16];
@@ -231,12 +233,60 @@ static void move_pin(const gm_mesh *mesh, gm_constraint *con, size_t k)
     move_pin_avoiding(mesh, con, k, NULL, 0);
 }
 
-/* The moved-pin walk: walk[0] the first job's constraints, walk[i] (i = 1 .. n) constraint 0
- * moved on from walk[i-1] to a vertex the walk has not visited; walk[1] is move_pin's. */
+/* The affine map from positions to pixels that fits the constraints best (least squares,
+ * per image axis: u = a·p + b), out[0..3] for x and out[4..7] for y; 0 when singular. */
+static int fit_affine(const gm_mesh *mesh, const gm_constraint *con, size_t k, double out[8])
+{
+    const double *pos = gm_mesh_positions(mesh);
+    for (int axis = 0; axis < 2; axis++) {
+        double m[4][5] = {{0}};
+        for (size_t c = 0; c < k; c++) {
+            const double *p = pos + 3 * (size_t)con[c].vertex;
+            double r[4] = {p[0], p[1], p[2], 1.0}, t = axis ? con[c].y : con[c].x;
+            for (int i = 0; i < 4; i++) {
+                for (int j = 0; j < 4; j++)
+                    m[i][j] += r[i] * r[j];
+                m[i][4] += r[i] * t;
+            }
+        }
+        for (int i = 0; i < 4; i++) { /* Gauss-Jordan, partial pivoting */
+            int piv = i;
+            for (int j = i + 1; j < 4; j++)
+                if (fabs(m[j][i]) > fabs(m[piv][i]))
+                    piv = j;
+            if (!(fabs(m[piv][i]) > 1e-300))
+                return 0;
+            for (int c = 0; c < 5; c++) {
+                double t = m[i][c];
+                m[i][c] = m[piv][c];
+                m[piv][c] = t;
+            }
+            for (int j = 0; j < 4; j++)
+                if (j != i) {
+                    double f = m[j][i] / m[i][i];
+                    for (int c = i; c < 5; c++)
+                        m[j][c] -= f * m[i][c];
+                }
+        }
+        for (int i = 0; i < 4; i++)
+            out[4 * axis + i] = m[i][4] / m[i][i];
+    }
+    return 1;
+}
+
+/* The moved-pin walk: walk[0] the first job's constraints, walk[1] move_pin's (the issue's
+ * move: a neighbouring vertex, 1 px over), then walk[i] constraint 0 moved on from
+ * walk[i-1] to a vertex the walk has not visited, its pixel where the first job's
+ * constraints put that vertex (their best affine map) and 1 px over in x, as a person would
+ * place it: a pixel that drifted a pixel per move would leave the camera after a few (a
+ * walk of six measured the geodesic model, 2.9 s). Without such a map, move_pin's move. */
 static void pin_walk(const gm_mesh *mesh, const gm_constraint *con, size_t k, int n,
                      gm_constraint *walk)
 {
     int64_t seen[64];
+    double a[8];
+    int fitted = fit_affine(mesh, con, k, a);
+    const double *pos = gm_mesh_positions(mesh);
     memcpy(walk, con, k * sizeof *walk);
     seen[0] = con[0].vertex;
     for (int i = 1; i <= n && i < 64; i++) {
@@ -244,6 +294,11 @@ static void pin_walk(const gm_mesh *mesh, const gm_constraint *con, size_t k, in
         memcpy(w, w - k, k * sizeof *w);
         move_pin_avoiding(mesh, w, k, seen, (size_t)i);
         seen[i] = w[0].vertex;
+        if (fitted && i > 1) { /* walk[1] is move_pin's, the in-process row's first move */
+            const double *p = pos + 3 * (size_t)w[0].vertex;
+            w[0].x = a[0] * p[0] + a[1] * p[1] + a[2] * p[2] + a[3] + 1.0;
+            w[0].y = a[4] * p[0] + a[5] * p[1] + a[6] * p[2] + a[7];
+        }
     }
 }
 
@@ -298,19 +353,28 @@ static gm_result *cold_twin(gm_job *job, double *wall, double *cpu)
     return r;
 }
 
+/* What the web page asks for when it re-runs on an edit (web/app.js LIVE_OUTPUTS): every
+ * artifact but initial.ply, which it does not show (with the camera model the initial
+ * deformation is then not needed). */
+static unsigned page_rerun_outputs(unsigned outputs)
+{
+    return outputs & ~(unsigned)GM_OUTPUT_INITIAL;
+}
+
 /* The pin moved on MOVE_REPEATS more times along the walk (pin_walk), each job on the
  * previous one's result, as the daemon's row does (bench/daemon.c): one run on a VM varies
  * by ±15 %, so the row also gives the median of these and the first move. Takes r (the
  * first move's result) and frees the chain; leaves con as it found it. */
 #define MOVE_REPEATS 4
 static void repeat_moves(gm_job *job, const gm_mesh *mesh, gm_constraint *con, size_t k,
-                         gm_result *r, case_figures *fig)
+                         gm_result *r, unsigned all_outputs, case_figures *fig)
 {
-    gm_constraint *walk = malloc((MOVE_REPEATS + 2) * k * sizeof *walk);
+    gm_constraint *walk = malloc((MOVE_REPEATS + 3) * k * sizeof *walk);
     double walls[MOVE_REPEATS + 1] = {fig->moved};
-    int n = 1;
+    char each[256]; /* every move's seconds and the distance fields it computed */
+    int n = 1, at = snprintf(each, sizeof each, "%.3f (%zu)", fig->moved, fig->moved_fields);
     if (walk) {
-        pin_walk(mesh, con, k, MOVE_REPEATS + 1, walk);
+        pin_walk(mesh, con, k, MOVE_REPEATS + 2, walk);
         for (int i = 0; i < MOVE_REPEATS; i++) {
             gm_result *next = NULL;
             gm_error e;
@@ -322,9 +386,25 @@ static void repeat_moves(gm_job *job, const gm_mesh *mesh, gm_constraint *con, s
                 break;
             }
             walls[n++] = bench_now() - t;
+            if (at > 0 && (size_t)at < sizeof each)
+                at += snprintf(each + at, sizeof each - (size_t)at, ", %.3f (%zu)", walls[n - 1],
+                               gm_result_info_get(next)->cache_misses);
             gm_result_free(r);
             r = next;
         }
+        /* one more move on, with every output (initial.ply too) */
+        unsigned page = job->params.outputs;
+        gm_result *next = NULL;
+        gm_error e;
+        job->params.outputs = all_outputs;
+        job->constraints = walk + (size_t)(MOVE_REPEATS + 2) * k;
+        job->previous = r;
+        double t = bench_now();
+        if (n == MOVE_REPEATS + 1 && gm_pipeline_run(job, NULL, &next, &e) == GM_OK) {
+            fig->moved_all = bench_now() - t;
+        }
+        gm_result_free(next);
+        job->params.outputs = page;
         job->constraints = con;
     }
     gm_result_free(r);
@@ -334,8 +414,9 @@ static void repeat_moves(gm_job *job, const gm_mesh *mesh, gm_constraint *con, s
     fig->moved_min = walls[0];
     fig->moved_median = n % 2 ? walls[n / 2] : 0.5 * (walls[n / 2 - 1] + walls[n / 2]);
     printf("  %-10s moved on %d more times, each job on the previous one's state: min %.3f s, "
-           "median %.3f s of %d moves\n",
-           "", n - 1, fig->moved_min, fig->moved_median, n);
+           "median %.3f s of %d moves; one more with every output (initial.ply too) %.3f s\n"
+           "  %-10s   each move's seconds (and mesh distance fields computed): %s\n",
+           "", n - 1, fig->moved_min, fig->moved_median, n, fig->moved_all, "", each);
 }
 
 /*
@@ -353,6 +434,10 @@ static void moved_pin(const bcase *c, gm_job *job, const gm_mesh *mesh, gm_const
     gm_result *r2 = NULL, *r3 = NULL;
     gm_constraint pin = con[0];
     move_pin(mesh, con, k);
+    /* as the web page re-runs on an edit, this row and every one after it (the last move
+     * of repeat_moves has every output, as the page's Run button asks) */
+    const unsigned all = job->params.outputs;
+    job->params.outputs = page_rerun_outputs(all);
     job->previous = first;
     double t1 = bench_now(), c1 = cpu_seconds();
     if (gm_pipeline_run(job, NULL, &r2, &e) != GM_OK) {
@@ -362,11 +447,12 @@ static void moved_pin(const bcase *c, gm_job *job, const gm_mesh *mesh, gm_const
     fig->moved = bench_now() - t1;
     fig->moved_cpu = cpu_seconds() - c1;
     const gm_result_info *in = gm_result_info_get(r2);
+    fig->moved_fields = in->cache_misses;
     fig->moved_iterations[0] = in->deform_initial.iterations;
     fig->moved_iterations[1] = in->deform_final.iterations;
     print_row("moved pin", in);
     printf("  %-10s one constraint moved: %.3f s wall (CPU %.2f) with kept state, %d + %d "
-           "iterations warm, model %s\n",
+           "iterations warm, model %s, outputs as the page's re-run (all but initial.ply)\n",
            "", fig->moved, fig->moved_cpu, fig->moved_iterations[0], fig->moved_iterations[1],
            gm_model_name(in->model));
     size_t nv = gm_mesh_vertex_count(mesh);
@@ -419,8 +505,9 @@ static void moved_pin(const bcase *c, gm_job *job, const gm_mesh *mesh, gm_const
     }
     job->params.omega /= 2.0;
     gm_result_free(r3);
-    repeat_moves(job, mesh, con, k, r2, fig);
+    repeat_moves(job, mesh, con, k, r2, all, fig);
     job->previous = NULL;
+    job->params.outputs = all;
 }
 
 /* The moved-pin job through a real geomaskd (bench/daemon.c), after the in-process rows. */
@@ -472,7 +559,7 @@ static int run_case(const bcase *c, const gm_params *base, case_figures *fig)
     memset(fig, 0, sizeof *fig);
     fig->total = fig->moved = fig->omega = fig->moved_cold = fig->omega_cold = NAN;
     fig->moved_uv_max = fig->moved_uv_p99 = fig->omega_uv_max = NAN;
-    fig->moved_min = fig->moved_median = NAN;
+    fig->moved_min = fig->moved_median = fig->moved_all = NAN;
     const char *mp = bench_shared(c->mesh), *ip = bench_shared(c->image),
                *cp = bench_shared(c->constraints);
     if (!mp || !ip || !cp) {
@@ -578,16 +665,19 @@ static int run_case(const bcase *c, const gm_params *base, case_figures *fig)
     if (ok && c->moved_now)
         moved_pin(c, &job, mesh, con, k, r, fig);
     if (first) {
-        bench_daemon_case dc = {mp,
-                                ip,
-                                c->width > 0 ? img : NULL,
-                                first,
-                                first + k,
-                                k,
-                                base,
-                                base->threads > 0 ? base->threads
-                                                  : (int)sysconf(_SC_NPROCESSORS_ONLN),
-                                MOVE_REPEATS};
+        gm_params rerun = *base;
+        rerun.outputs = page_rerun_outputs(base->outputs);
+        bench_daemon_case dc = {
+            mp,
+            ip,
+            c->width > 0 ? img : NULL,
+            first,
+            first + k,
+            k,
+            base,
+            &rerun,
+            base->threads > 0 ? base->threads : (int)sysconf(_SC_NPROCESSORS_ONLN),
+            MOVE_REPEATS};
         through_daemon(&dc, fig);
     }
     free(first);
@@ -649,6 +739,9 @@ static void print_summary(const case_figures *fig, const int *ran)
                      x->moved_iterations[1]);
             printf("| %-44s | %-22s | < %-16.2g | %-30s |\n", "  one constraint moved, state kept",
                    b->moved_now, b->moved_target_s, m);
+            snprintf(m, sizeof m, "%.3f s (one more move)", x->moved_all);
+            printf("| %-44s | %-22s | %-18s | %-30s |\n", "    with every output (initial.ply too)",
+                   "-", "-", m);
             snprintf(m, sizeof m, "%.3f s (CPU %.2f), %d + %d it", x->moved_cold, x->moved_cold_cpu,
                      x->moved_cold_iterations[0], x->moved_cold_iterations[1]);
             printf("| %-44s | %-22s | %-18s | %-30s |\n", "    the same cold (caches kept)", "-",
@@ -681,10 +774,10 @@ static void print_summary(const case_figures *fig, const int *ran)
                 snprintf(m, sizeof m, "%.3f s (job's own %.3f s)", d->cold.wall, d->cold.job_total);
                 printf("| %-44s | %-22s | %-18s | %-30s |\n", "    first job, cold daemon", "-",
                        "-", m);
-                char o[300];
-                snprintf(o, sizeof o, "%s: %s",
-                         d->default_outputs ? "none named (as the page), so all" : "--no-initial",
-                         d->outputs);
+                char o[520];
+                snprintf(o, sizeof o, "first job %s: %s; moved pins as the page's re-run: %s",
+                         d->default_outputs ? "none named (the page's Run)" : "--no-initial",
+                         d->outputs, d->moved_outputs);
                 printf("| %-44s | %-22s | %-18s | %-30s |\n", "    outputs requested", "-", "-", o);
             }
         }

@@ -231,7 +231,7 @@ static int jobs(gmd *d, const bench_daemon_case *c, bench_daemon_figures *out)
     if (upload(d, c, mesh, image, out))
         return 1;
     char *first = job_body(mesh, image, c->first, c->k, c->params),
-         *moved = job_body(mesh, image, c->moved, c->k, c->params);
+         *moved = job_body(mesh, image, c->moved, c->k, c->moved_params);
     int rc = 1;
     json_t *job = NULL;
     double walls[32];
@@ -248,12 +248,13 @@ static int jobs(gmd *d, const bench_daemon_case *c, bench_daemon_figures *out)
     if (!(job = run_job(d, moved, &out->moved, out)))
         goto done;
     read_report(d, job, &out->moved, &out->fetch);
+    artifact_names(job, out->moved_outputs, sizeof out->moved_outputs);
     json_decref(job);
     job = NULL;
     walls[n++] = out->moved.wall;
     for (int r = 1; r <= c->repeats && n < 32; r++) {
         bench_daemon_job j;
-        char *body = job_body(mesh, image, c->moved + (size_t)r * c->k, c->k, c->params);
+        char *body = job_body(mesh, image, c->moved + (size_t)r * c->k, c->k, c->moved_params);
         if (!body) {
             fail(out, "cannot build the job bodies");
             goto done;

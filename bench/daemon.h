@@ -25,9 +25,10 @@ typedef struct bench_daemon_case {
     const gm_constraint *first; /* the first job's constraints */
     const gm_constraint *moved; /* the moved-pin jobs': 1 + repeats sets of k, a walk */
     size_t k;
-    const gm_params *params; /* sent as the web page sends them: the members not at default */
-    int engine_threads;      /* the daemon's engine_threads (the in-process rows' threads) */
-    int repeats;             /* moved-pin jobs after the first one (the pin moved on each time) */
+    const gm_params *params;       /* sent as the web page sends them: the members not at default */
+    const gm_params *moved_params; /* the moved-pin jobs' (the page's re-run on an edit) */
+    int engine_threads;            /* the daemon's engine_threads (the in-process rows' threads) */
+    int repeats; /* moved-pin jobs after the first one (the pin moved on each time) */
 } bench_daemon_case;
 
 /* One job, timed by the client and by the daemon's own record. */
@@ -52,8 +53,9 @@ typedef struct bench_daemon_figures {
     int n_moved;
     double fetch;        /* after the moved job: report.json + textured.glb, as the page reads */
     int default_outputs; /* the jobs named no outputs (the web page's request) */
-    char outputs[200];   /* the artifacts the jobs wrote */
-    char error[200];     /* "" when all ran */
+    char outputs[200];   /* the artifacts the first job wrote */
+    char moved_outputs[200]; /* the artifacts the moved-pin jobs wrote */
+    char error[200];         /* "" when all ran */
 } bench_daemon_figures;
 
 /* 0 when every job succeeded; otherwise nonzero with out->error saying what failed. */
