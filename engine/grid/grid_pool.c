@@ -16,6 +16,7 @@
  * between dispatches.
  */
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <time.h>
 #include <unistd.h>
@@ -26,6 +27,13 @@ enum { MAX_POOL = 64 };
 
 /* How long a worker (or the caller) spins before it sleeps. */
 #define SPIN_NS 200000L
+/* After this long a spinner also yields its core at each look at the clock: the thread it
+ * waits for may be waiting for that core. OpenBLAS's idle threads spin (yielding) for a
+ * while after the library loads, so a fresh process has three busy threads on two cores;
+ * a spinner that never yielded kept the one it waited for off a core until the next tick
+ * (the Face case at 200², a fresh process: 0.09 s with OPENBLAS_NUM_THREADS=1, 0.18 s
+ * without; 0.10 s yielding). */
+#define YIELD_AFTER_NS 20000L
 
 /* The threads of every pool alive in the process, and the cores to compare them with. */
 static atomic_int live_threads;
@@ -97,6 +105,8 @@ static int spin_gen(gmi_pool *p, unsigned long seen)
                 t0 = t;
             else if (t - t0 > SPIN_NS)
                 return 0;
+            else if (t - t0 > YIELD_AFTER_NS)
+                sched_yield(); /* the thread we wait for may be waiting for this core */
         }
     }
 }
@@ -117,6 +127,8 @@ static int spin_done(gmi_pool *p)
                 t0 = t;
             else if (t - t0 > SPIN_NS)
                 return 0;
+            else if (t - t0 > YIELD_AFTER_NS)
+                sched_yield(); /* the thread we wait for may be waiting for this core */
         }
     }
 }
