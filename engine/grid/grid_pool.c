@@ -87,38 +87,29 @@ static inline void cpu_relax(void)
 #endif
 }
 
-/* Spin until the dispatch counter moves past `seen` (or the pool quits), for at most
- * SPIN_NS; 1 if it did. The clock is read every 64 turns. */
-static int spin_gen(gmi_pool *p, unsigned long seen)
+/* What a worker waits for: the dispatch counter past `seen` (or the pool quitting). */
+static int dispatched(gmi_pool *p, unsigned long seen)
 {
-    if (!may_spin())
-        return 0;
-    long t0 = 0;
-    for (unsigned k = 0;; k++) {
-        if (atomic_load_explicit(&p->generation, memory_order_acquire) != seen ||
-            atomic_load_explicit(&p->quit, memory_order_acquire))
-            return 1;
-        cpu_relax();
-        if ((k & 63) == 0) {
-            long t = now_ns();
-            if (!t0)
-                t0 = t;
-            else if (t - t0 > SPIN_NS)
-                return 0;
-            else if (t - t0 > YIELD_AFTER_NS)
-                sched_yield(); /* the thread we wait for may be waiting for this core */
-        }
-    }
+    return atomic_load_explicit(&p->generation, memory_order_acquire) != seen ||
+           atomic_load_explicit(&p->quit, memory_order_acquire);
 }
 
-/* The same for the caller: until every chunk is done. */
-static int spin_done(gmi_pool *p)
+/* What the caller waits for: every chunk done. */
+static int all_done(gmi_pool *p, unsigned long unused)
+{
+    (void)unused;
+    return atomic_load_explicit(&p->pending, memory_order_acquire) == 0;
+}
+
+/* Spin until ready(p, arg), for at most SPIN_NS (none when may_spin says no); 1 if it became
+ * ready. The clock is read every 64 turns. */
+static int spin(gmi_pool *p, int (*ready)(gmi_pool *, unsigned long), unsigned long arg)
 {
     if (!may_spin())
-        return atomic_load_explicit(&p->pending, memory_order_acquire) == 0;
+        return ready(p, arg);
     long t0 = 0;
     for (unsigned k = 0;; k++) {
-        if (atomic_load_explicit(&p->pending, memory_order_acquire) == 0)
+        if (ready(p, arg))
             return 1;
         cpu_relax();
         if ((k & 63) == 0) {
@@ -139,7 +130,7 @@ static void *pool_main(void *arg)
     int index = ((pool_arg *)arg)->index;
     unsigned long seen = 0;
     for (;;) {
-        if (!spin_gen(p, seen)) {
+        if (!spin(p, dispatched, seen)) {
             /* sleep: counted as a sleeper before the last look (the dispatcher bumps the
              * counter, then looks for sleepers: one of the two sees the other) */
             pthread_mutex_lock(&p->mu);
@@ -243,7 +234,7 @@ void gmi_pool_run(gmi_pool *p, int64_t n, int64_t serial_below, gmi_pool_fn *fn,
     chunk(n, p->threads, 0, &b, &e);
     if (b < e)
         fn(ctx, b, e, 0);
-    if (!spin_done(p)) {
+    if (!spin(p, all_done, 0)) {
         pthread_mutex_lock(&p->mu);
         atomic_store(&p->waiting, 1);
         while (atomic_load(&p->pending) > 0)
