@@ -397,6 +397,14 @@ static int framing_problem(const req *r, api_response *rs)
     return 1;
 }
 
+/* Whether the client sent "Expect: 100-continue" (it sends the body only after an interim
+ * 100, which libmicrohttpd sends when the first call queues no answer). */
+static int expects_continue(struct MHD_Connection *c)
+{
+    const char *e = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_EXPECT);
+    return e && !strcasecmp(e, "100-continue");
+}
+
 /* First call: headers are in. Decide what can be decided without the body. */
 static enum MHD_Result first_call(srv_http *h, req *r)
 {
@@ -413,15 +421,21 @@ static enum MHD_Result first_call(srv_http *h, req *r)
     }
     r->planned = 1;
     if (cl > 0) {
-        if (reserve(r, (size_t)cl)) {
-            api_problem(&r->rs, API_P_UNAVAILABLE, "too many request bodies in memory; retry");
-            api_response_header(&r->rs, "Retry-After", "%d", h->env.cfg->retry_after);
-            return queue(r);
-        }
-        r->body = malloc((size_t)cl);
-        if (!r->body) { /* answered, not dropped: a problem document before the body */
+        int over = reserve(r, (size_t)cl) != 0;
+        if (!over && !(r->body = malloc((size_t)cl))) {
             release_budget(r);
-            api_problem(&r->rs, API_P_UNAVAILABLE, "out of memory for the request body; retry");
+            over = 1;
+        }
+        if (over && !expects_continue(r->conn)) {
+            /* Read and drop the body, then answer 503 (body_done): a body within max_body is
+             * cheap to drop, and an answer before it, with the body still coming, is followed
+             * by libmicrohttpd's close, which a client still sending can receive as a
+             * connection reset instead of the 503 (seen once in CI under load). */
+            r->overloaded = 1;
+            return MHD_YES;
+        }
+        if (over) { /* the client waits for 100 Continue: answer now, it sends no body */
+            api_problem(&r->rs, API_P_UNAVAILABLE, "too many request bodies in memory; retry");
             api_response_header(&r->rs, "Retry-After", "%d", h->env.cfg->retry_after);
             return queue(r);
         }

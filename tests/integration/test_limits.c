@@ -82,18 +82,27 @@ static void test_queue_full(void)
     }
 }
 
+/* 200 kB is under max_body_mesh but over max_upload_inflight (150 kB): 503 with
+ * Retry-After. Without Expect the daemon reads and drops the body first (an answer before
+ * it reached one CI run's client as a connection reset), so the connection stays usable; a
+ * client that sends Expect: 100-continue gets the 503 before it sends the body. Several
+ * times, for the race. */
 static void test_inflight_bodies(void)
 {
-    /* 200 kB is under max_body_mesh but over max_upload_inflight (150 kB) */
     size_t n = 200 * 1024;
     char *body = malloc(n);
     memset(body, '#', n);
-    gmd_resp r;
-    gmd_request(&d, "POST", "/v1/meshes", body, n, &r);
-    CHECK_EQ_INT(r.status, 503);
-    char ra[16];
-    CHECK(gmd_header(&r, "Retry-After", ra, sizeof ra) != NULL);
-    gmd_resp_free(&r);
+    static const char *const no_expect[] = {"Expect:", NULL}, *const expect[] = {
+                                                                  "Expect: 100-continue", NULL};
+    for (int i = 0; i < 10; i++) {
+        gmd_resp r;
+        gmd_opts o = {i % 2 ? expect : no_expect, 0, 0};
+        gmd_request_ex(&d, "POST", "/v1/meshes", body, n, &o, &r);
+        CHECK_MSG(r.status == 503, "%s: status %ld", i % 2 ? "Expect" : "no Expect", r.status);
+        char ra[16];
+        CHECK(gmd_header(&r, "Retry-After", ra, sizeof ra) != NULL);
+        gmd_resp_free(&r);
+    }
     free(body);
 }
 
