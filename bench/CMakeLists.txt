@@ -5,6 +5,9 @@ foreach(src ${GM_BENCH_SOURCES})
   # tests/support/reference.c: the reference geometry and in-memory field cache the tests use
   add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/util.c
                  ${CMAKE_SOURCE_DIR}/tests/support/reference.c)
+  if(name STREQUAL "bench_table1") # its moved pins
+    target_sources(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/walk.c)
+  endif()
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/engine
                              ${CMAKE_SOURCE_DIR}/tests/support
                              ${CHOLMOD_INCLUDE_DIR})
