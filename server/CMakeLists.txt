@@ -61,7 +61,8 @@ target_link_libraries(geomaskd_store PUBLIC geomask_api PkgConfig::SQLITE PkgCon
                       Threads::Threads)
 
 add_executable(geomaskd
-  main.c config.c http.c exec.c hub.c blobs.c lru.c cache.c workers.c membudget.c backend.c
+  main.c config.c http.c exec.c hub.c blobs.c lru.c cache.c workers.c artifacts.c membudget.c
+  backend.c
   metrics.c web.c ${GM_WEB_EMBEDDED})
 target_link_libraries(geomaskd PRIVATE geomaskd_store geomask_api geomask_engine PkgConfig::MHD
                       Threads::Threads ${CMAKE_DL_LIBS})
