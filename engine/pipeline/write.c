@@ -6,7 +6,9 @@
  * and the system calls of one artifact run beside another's (measured through geomaskd on
  * Igea 33K at 512², all outputs: the write stage 0.11 s one at a time, most of it the two
  * 12.8 MB surfaces). Opens and closes stay on the calling thread, in the order a
- * sequential write has, so the artifacts are listed the same way.
+ * sequential write has, so the artifacts are listed the same way. The texture's PNG, when it
+ * is not a kept result's, is encoded by the helper thread first, beside the calling thread's
+ * first surface; the artifacts that embed it wait for it.
  */
 #include <math.h>
 #include <stdatomic.h>
@@ -156,41 +158,60 @@ typedef struct write_item {
     const char *name;
     write_fn fn;
     int rank; /* 0 = the largest: taken first */
+    int png;  /* reads r->texture_png (texture_png() first) */
 } write_item;
 
 enum { MAX_ITEMS = 8 };
 
+/* Two lists, each in order of size: the items that do not read the texture's PNG (q = 0)
+ * and those that do (q = 1), which wait until the helper thread has encoded it. */
 typedef struct share {
-    const gm_result *r;
+    gm_result *r;
     const gm_job *job;
     const write_item *item[MAX_ITEMS];
     gm_sink sink[MAX_ITEMS];
     gm_status st[MAX_ITEMS];
     gm_error err[MAX_ITEMS];
-    size_t n;
-    atomic_size_t next; /* the next item to take, in order of size */
-    size_t order[MAX_ITEMS];
+    size_t n[2];
+    size_t order[2][MAX_ITEMS];
+    atomic_size_t next[2]; /* the next item to take from each list */
+    int encode;            /* texture_png() is still to run */
+    gm_status png_st;
+    gm_error png_err;
 } share;
 
-static void take_items(share *s)
+static void take_items(share *s, int q)
 {
-    for (size_t q; (q = atomic_fetch_add(&s->next, 1)) < s->n;) {
-        size_t i = s->order[q];
+    for (size_t k; (k = atomic_fetch_add(&s->next[q], 1)) < s->n[q];) {
+        size_t i = s->order[q][k];
         gm_error_clear(&s->err[i]);
+        if (q && s->png_st != GM_OK) { /* the PNG they read could not be made */
+            s->st[i] = s->png_st;
+            s->err[i] = s->png_err;
+            continue;
+        }
         s->st[i] = s->item[i]->fn(s->r, s->job, &s->sink[i], &s->err[i]);
     }
 }
 
+/* The PNG (when still to make), then both lists. */
 static void *take_main(void *arg)
 {
-    take_items(arg);
+    share *s = arg;
+    if (s->encode) {
+        gm_error_clear(&s->png_err);
+        s->png_st = texture_png(s->r, s->job, &s->png_err);
+    }
+    take_items(s, 0);
+    take_items(s, 1);
     return NULL;
 }
 
 /* Every item opened, written on two threads, closed; the first failure (in list order) is
- * the one reported. */
-static gm_status write_shared(const gm_result *r, const gm_job *job, const gm_artifact_writer *w,
-                              const write_item *const *item, size_t n, gmi_ticker *tk,
+ * the one reported. encode: the texture's PNG is still to make (texture_png), which the
+ * helper thread does first while the calling thread starts on the surfaces. */
+static gm_status write_shared(gm_result *r, const gm_job *job, const gm_artifact_writer *w,
+                              const write_item *const *item, size_t n, int encode, gmi_ticker *tk,
                               gm_error *err)
 {
     share *s = gmi_calloc(1, sizeof *s);
@@ -198,8 +219,9 @@ static gm_status write_shared(const gm_result *r, const gm_job *job, const gm_ar
         return gmi_error_nomem(err, "artifacts");
     s->r = r;
     s->job = job;
-    s->n = n;
-    atomic_init(&s->next, 0);
+    s->encode = encode;
+    atomic_init(&s->next[0], 0);
+    atomic_init(&s->next[1], 0);
     size_t opened = 0;
     gm_status st = GM_OK;
     for (; opened < n && st == GM_OK; opened++) {
@@ -208,20 +230,20 @@ static gm_status write_shared(const gm_result *r, const gm_job *job, const gm_ar
             break;
     }
     if (st == GM_OK) {
-        for (size_t i = 0; i < n; i++) /* by rank: a stable insertion sort of n <= 8 */
-            s->order[i] = i;
-        for (size_t i = 1; i < n; i++)
-            for (size_t j = i; j > 0 && item[s->order[j]]->rank < item[s->order[j - 1]]->rank;
-                 j--) {
-                size_t t = s->order[j];
-                s->order[j] = s->order[j - 1];
-                s->order[j - 1] = t;
-            }
+        for (size_t i = 0; i < n; i++) { /* by rank: insertion into its list, n <= 8 */
+            size_t *o = s->order[item[i]->png != 0], j = s->n[item[i]->png != 0]++;
+            for (; j > 0 && item[o[j - 1]]->rank > item[i]->rank; j--)
+                o[j] = o[j - 1];
+            o[j] = i;
+        }
         gmi_thread th;
-        int helper = n > 1 && gmi_thread_create(&th, take_main, s) == 0;
-        take_items(s);
-        if (helper)
-            gmi_thread_join(&th);
+        if (gmi_thread_create(&th, take_main, s) == 0) {
+            take_items(s, 0);
+            gmi_thread_join(&th); /* the PNG made, so the rest of list 1 may go */
+            take_items(s, 1);
+        } else {
+            take_main(s);
+        }
     }
     gm_status first = st;
     for (size_t i = 0; i < opened; i++) {
@@ -235,6 +257,10 @@ static gm_status write_shared(const gm_result *r, const gm_job *job, const gm_ar
             first = c;
         if (first == GM_OK)
             first = gmi_tick_force(tk, (double)(i + 1) / (double)n);
+    }
+    if (first == GM_OK && s->png_st != GM_OK) { /* the relief's glb would have read it */
+        first = s->png_st;
+        *err = s->png_err;
     }
     gmi_free(s);
     return first;
@@ -251,13 +277,13 @@ gm_status gm_pipeline_write(gm_result *r, const gm_job *job, const gm_artifact_w
     if (job->params.relief_amplitude == 0) /* relief only when asked for */
         o &= ~(unsigned)(GM_OUTPUT_RELIEF_PLY | GM_OUTPUT_RELIEF_GLB);
     static const write_item items[] = {
-        {GM_OUTPUT_SURFACE, "surface.ply", write_surface, 0},
-        {GM_OUTPUT_INITIAL, "initial.ply", write_initial, 1},
-        {GM_OUTPUT_TEXTURED_OBJ, "textured.obj", write_obj, 2},
-        {GM_OUTPUT_TEXTURED_OBJ, "textured.mtl", write_mtl, 6},
-        {GM_OUTPUT_TEXTURED_OBJ | GM_OUTPUT_TEXTURED_PLY, "texture.png", write_texture, 5},
-        {GM_OUTPUT_TEXTURED_PLY, "textured.ply", write_ply, 4},
-        {GM_OUTPUT_TEXTURED_GLB, "textured.glb", write_glb, 3},
+        {GM_OUTPUT_SURFACE, "surface.ply", write_surface, 0, 0},
+        {GM_OUTPUT_INITIAL, "initial.ply", write_initial, 1, 0},
+        {GM_OUTPUT_TEXTURED_OBJ, "textured.obj", write_obj, 2, 0},
+        {GM_OUTPUT_TEXTURED_OBJ, "textured.mtl", write_mtl, 6, 0},
+        {GM_OUTPUT_TEXTURED_OBJ | GM_OUTPUT_TEXTURED_PLY, "texture.png", write_texture, 5, 1},
+        {GM_OUTPUT_TEXTURED_PLY, "textured.ply", write_ply, 4, 0},
+        {GM_OUTPUT_TEXTURED_GLB, "textured.glb", write_glb, 3, 1},
     };
     gmi_ticker tk;
     gmi_ticker_init(&tk, progress, GM_STAGE_WRITE);
@@ -268,8 +294,6 @@ gm_status gm_pipeline_write(gm_result *r, const gm_job *job, const gm_artifact_w
     gm_status st = gmi_tick_force(&tk, 0.0);
     const unsigned textured = GM_OUTPUT_TEXTURED_OBJ | GM_OUTPUT_TEXTURED_PLY |
                               GM_OUTPUT_TEXTURED_GLB | GM_OUTPUT_RELIEF_GLB;
-    if (st == GM_OK && (o & textured))
-        st = texture_png(r, job, err);
     size_t n = sizeof items / sizeof items[0];
     _Static_assert(sizeof items / sizeof items[0] <= MAX_ITEMS, "MAX_ITEMS");
     const write_item *sel[MAX_ITEMS];
@@ -277,8 +301,11 @@ gm_status gm_pipeline_write(gm_result *r, const gm_job *job, const gm_artifact_w
     for (size_t i = 0; i < n; i++)
         if (o & items[i].mask)
             sel[ns++] = &items[i];
-    if (st == GM_OK && w->concurrent && ns > 1) {
-        st = write_shared(r, job, w, sel, ns, &tk, err);
+    const int shared = w->concurrent && ns > 1;
+    if (st == GM_OK && (o & textured) && !shared)
+        st = texture_png(r, job, err);
+    if (st == GM_OK && shared) {
+        st = write_shared(r, job, w, sel, ns, (o & textured) != 0, &tk, err);
     } else {
         for (size_t i = 0; i < ns && st == GM_OK; i++) {
             st = write_one(r, job, w, sel[i]->name, sel[i]->fn, err);

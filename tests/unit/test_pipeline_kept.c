@@ -507,8 +507,9 @@ static void test_texture_from_kept(void)
  * result) failing in turn: GM_E_NOMEM, nothing leaked, the kept result untouched (the
  * last loop round succeeds on it). */
 
-/* A concurrent writer (two threads share the artifacts) gets the same artifacts, in the
- * same order, byte for byte, as one written one at a time; when one sink fails, the write
+/* A concurrent writer (two threads share the artifacts; the texture's PNG encoded on one
+ * of them while the other writes the surfaces) gets the same artifacts, in the same order,
+ * byte for byte, as one written one at a time; when one sink fails, the write
  * fails with that artifact's error, and every artifact opened is closed, the failed one
  * with ok = 0. */
 typedef struct failing {
@@ -548,9 +549,11 @@ static void test_concurrent_writer(void)
 {
     gmt_synth c = make_case(48, 8, 300);
     gm_job j = job_of(&c, GM_SOLVER_DIRECT);
-    gm_result *r = run(&j);
+    gm_result *r = run(&j), *r2 = run(&j);
     written one, two;
-    CHECK(r && write_with(r, &j, &one, 0) == GM_OK && write_with(r, &j, &two, 1) == GM_OK);
+    /* each on a result of its own, so that the shared write encodes the PNG itself (on its
+     * helper thread, beside the surfaces) rather than finding it made */
+    CHECK(r && r2 && write_with(r2, &j, &two, 1) == GM_OK && write_with(r, &j, &one, 0) == GM_OK);
     CHECK(one.n == two.n && one.n >= 7);
     for (int i = 0; i < one.n && i < two.n; i++)
         CHECK_MSG(!strcmp(one.name[i], two.name[i]) && same_bytes(&one.buf[i], &two.buf[i]),
@@ -572,7 +575,7 @@ static void test_concurrent_writer(void)
             gm_membuf_free(&f.buf[i]);
     }
     written_free(&one), written_free(&two);
-    gm_result_free(r);
+    gm_result_free(r), gm_result_free(r2);
     gmt_synth_free(&c);
 }
 
