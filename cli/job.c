@@ -381,12 +381,13 @@ static int file_write(void *user, const void *data, size_t size)
 static gm_status dw_open(void *user, const char *name, gm_sink *sink, gm_error *err)
 {
     dir_writer *w = user;
-    size_t at = 0, busy = 0;
-    while (at < MAX_FILES && w->open[at].f)
-        at++;
-    for (size_t i = 0; i < MAX_FILES; i++)
+    open_file *o = NULL;
+    size_t busy = 0;
+    for (size_t i = MAX_FILES; i-- > 0;) {
         busy += w->open[i].f != NULL;
-    open_file *o = at < MAX_FILES ? &w->open[at] : NULL;
+        if (!w->open[i].f)
+            o = &w->open[i]; /* the first free one */
+    }
     if (!o || w->n + busy >= MAX_FILES || strlen(name) >= sizeof o->name) {
         snprintf(err->msg, sizeof err->msg, "cannot create %.150s/%.40s: too many files", w->dir,
                  name);

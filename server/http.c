@@ -323,6 +323,14 @@ static void offload_task(void *arg)
 }
 
 /* The body is complete: answer, offload, or run. */
+/* 503 + Retry-After: no room for the request's body (max_upload_inflight, or memory). */
+static enum MHD_Result answer_overloaded(req *r)
+{
+    api_problem(&r->rs, API_P_UNAVAILABLE, "too many request bodies in memory; retry");
+    api_response_header(&r->rs, "Retry-After", "%d", r->h->env.cfg->retry_after);
+    return queue(r);
+}
+
 static enum MHD_Result body_done(req *r)
 {
     srv_http *h = r->h;
@@ -330,11 +338,8 @@ static enum MHD_Result body_done(req *r)
         api_reject_body(h->env.api, &r->plan, &r->rs);
         return queue(r);
     }
-    if (r->overloaded) {
-        api_problem(&r->rs, API_P_UNAVAILABLE, "too many request bodies in memory; retry");
-        api_response_header(&r->rs, "Retry-After", "%d", h->env.cfg->retry_after);
-        return queue(r);
-    }
+    if (r->overloaded)
+        return answer_overloaded(r);
     r->rq.body = r->body;
     r->rq.body_len = r->body_len;
     if (!r->plan.offload)
@@ -434,11 +439,8 @@ static enum MHD_Result first_call(srv_http *h, req *r)
             r->overloaded = 1;
             return MHD_YES;
         }
-        if (over) { /* the client waits for 100 Continue: answer now, it sends no body */
-            api_problem(&r->rs, API_P_UNAVAILABLE, "too many request bodies in memory; retry");
-            api_response_header(&r->rs, "Retry-After", "%d", h->env.cfg->retry_after);
-            return queue(r);
-        }
+        if (over) /* the client waits for 100 Continue: answer now, it sends no body */
+            return answer_overloaded(r);
         r->body_cap = (size_t)cl;
     }
     return MHD_YES;

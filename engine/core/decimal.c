@@ -69,17 +69,22 @@ static int nine(double a, uint32_t *d, int *e)
     return 1;
 }
 
+void gmi_decimal_point_dot(char *s, int n)
+{
+    const char *dp = localeconv()->decimal_point;
+    if (dp && dp[0] && dp[0] != '.' && !dp[1])
+        for (int i = 0; i < n; i++)
+            if (s[i] == dp[0])
+                s[i] = '.';
+}
+
 /* snprintf's own, with the locale's decimal point made '.'. */
 static int fallback(double v, char *s, size_t cap)
 {
     int n = snprintf(s, cap, "%.9g", v);
     if (n <= 0 || (size_t)n >= cap)
         return 0;
-    const char *dp = localeconv()->decimal_point;
-    if (dp && dp[0] && dp[0] != '.' && !dp[1])
-        for (int i = 0; i < n; i++)
-            if (s[i] == dp[0])
-                s[i] = '.';
+    gmi_decimal_point_dot(s, n);
     return n;
 }
 

@@ -15,4 +15,8 @@ int gmi_g9(double v, char *s, size_t cap);
 /* The double that "%.9g" of v reads back as (strtod of it), the same bits. */
 double gmi_round9(double v);
 
+/* The C library's decimal point in s[0 .. n) made '.' (a host that set LC_NUMERIC must not
+ * break a file). */
+void gmi_decimal_point_dot(char *s, int n);
+
 #endif

@@ -21,7 +21,6 @@ typedef struct gmi_writer {
     const gm_sink *sink;
     size_t used;
     int failed;
-    char decimal_point; /* the C library's, replaced by '.' in formatted numbers */
     unsigned char buf[GMI_WRITER_BUF];
 } gmi_writer;
 

@@ -1,6 +1,5 @@
 /* The buffered sink writer shared by the artifact writers (io_internal.h). */
 #include <float.h>
-#include <locale.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -13,8 +12,6 @@ void gmi_writer_init(gmi_writer *w, const gm_sink *sink)
     w->sink = sink;
     w->used = 0;
     w->failed = 0;
-    const char *dp = localeconv()->decimal_point;
-    w->decimal_point = dp && dp[0] && !dp[1] ? dp[0] : '.';
 }
 
 void gmi_writer_flush(gmi_writer *w)
@@ -59,17 +56,6 @@ void gmi_write_uint(gmi_writer *w, uint64_t v)
     gmi_write(w, d + sizeof d - n, (size_t)n);
 }
 
-/* Replace the C library's decimal point by '.' (a host that set LC_NUMERIC must not break
- * the file). */
-static void write_number(gmi_writer *w, char *s, int n)
-{
-    if (w->decimal_point != '.')
-        for (int i = 0; i < n; i++)
-            if (s[i] == w->decimal_point)
-                s[i] = '.';
-    gmi_write(w, s, (size_t)n);
-}
-
 void gmi_write_g9(gmi_writer *w, double v)
 {
     char s[40];
@@ -90,7 +76,8 @@ void gmi_write_exact(gmi_writer *w, double v)
         if (!isfinite(v) || strtod(s, NULL) == v)
             break;
     }
-    write_number(w, s, n);
+    gmi_decimal_point_dot(s, n);
+    gmi_write(w, s, (size_t)n);
 }
 
 void gmi_write_u32le(gmi_writer *w, uint32_t v)

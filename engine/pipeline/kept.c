@@ -48,6 +48,14 @@ const gm_result *gmi_kept_warm(const gmi_run *x)
     return p;
 }
 
+const gm_mesh_summary *gmi_kept_mesh_summary(const gm_job *job)
+{
+    const gm_result *p = job->previous; /* its digest and summary are recorded together */
+    if (!p || memcmp(p->kept.mesh_digest, gm_mesh_digest(job->mesh), sizeof p->kept.mesh_digest))
+        return NULL;
+    return &p->kept.mesh_summary;
+}
+
 static int same_geodesics(const gm_geodesic_params *a, const gm_geodesic_params *b)
 {
     return a->method == b->method && a->heat_time == b->heat_time;

@@ -440,10 +440,9 @@ static gm_status run_stages(const gm_job *job, const gm_progress *progress, gm_r
      * errors); its diagonal is SPEC section 3's diag. A kept result on the same mesh (by
      * content) has it (measured 5.5 ms on Igea 33K, 49 ms on Nefertiti 200K, best of 7) */
     double t_summary = gmi_now();
-    const gm_result *prev = job->previous;
-    if (prev && prev->kept.mesh_summary.vertices == (int64_t)x.nv &&
-        !memcmp(prev->kept.mesh_digest, gm_mesh_digest(job->mesh), sizeof prev->kept.mesh_digest)) {
-        x.mesh_summary = prev->kept.mesh_summary;
+    const gm_mesh_summary *kept = gmi_kept_mesh_summary(job);
+    if (kept) {
+        x.mesh_summary = *kept;
     } else if ((st = gm_mesh_summarize(job->mesh, &x.mesh_summary, err)) != GM_OK) {
         gmi_free(x.cons), gmi_free(x.origin);
         return st;

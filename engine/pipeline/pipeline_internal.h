@@ -105,8 +105,11 @@ typedef struct gmi_run {
  * threads changed, take the results of every stage before the final deformation from it
  * (returns GM_OK with *restored = 0 when it cannot). gmi_kept_matched: what the matching
  * left, kept at its end; gmi_kept_record: the job, kept at the end of a complete run.
+ * gmi_kept_mesh_summary: the previous result's mesh summary when it is of this job's mesh
+ * (by content), else NULL.
  */
 const gm_result *gmi_kept_warm(const gmi_run *x);
+const gm_mesh_summary *gmi_kept_mesh_summary(const gm_job *job);
 gm_status gmi_kept_restore(gmi_run *x, int *restored, gm_error *err);
 gm_status gmi_kept_matched(gmi_run *x, gm_error *err);
 gm_status gmi_kept_record(gmi_run *x, gm_error *err);

@@ -168,7 +168,7 @@ enum { MAX_ITEMS = 8 };
 typedef struct share {
     gm_result *r;
     const gm_job *job;
-    const write_item *item[MAX_ITEMS];
+    const write_item *const *item; /* the caller's list */
     gm_sink sink[MAX_ITEMS];
     gm_status st[MAX_ITEMS];
     gm_error err[MAX_ITEMS];
@@ -220,15 +220,14 @@ static gm_status write_shared(gm_result *r, const gm_job *job, const gm_artifact
     s->r = r;
     s->job = job;
     s->encode = encode;
+    s->item = item;
     atomic_init(&s->next[0], 0);
     atomic_init(&s->next[1], 0);
     size_t opened = 0;
     gm_status st = GM_OK;
-    for (; opened < n && st == GM_OK; opened++) {
-        s->item[opened] = item[opened];
+    for (; opened < n; opened++)
         if ((st = w->open(w->user, item[opened]->name, &s->sink[opened], err)) != GM_OK)
             break;
-    }
     if (st == GM_OK) {
         for (size_t i = 0; i < n; i++) { /* by rank: insertion into its list, n <= 8 */
             size_t *o = s->order[item[i]->png != 0], j = s->n[item[i]->png != 0]++;

@@ -85,8 +85,8 @@ static void test_queue_full(void)
 /* 200 kB is under max_body_mesh but over max_upload_inflight (150 kB): 503 with
  * Retry-After. Without Expect the daemon reads and drops the body first (an answer before
  * it reached one CI run's client as a connection reset), so the connection stays usable; a
- * client that sends Expect: 100-continue gets the 503 before it sends the body. Several
- * times, for the race. */
+ * client that sends Expect: 100-continue gets the 503 before it sends the body (curl's
+ * count of bytes sent tells which). Several times, for the race. */
 static void test_inflight_bodies(void)
 {
     size_t n = 200 * 1024;
@@ -99,6 +99,10 @@ static void test_inflight_bodies(void)
         gmd_opts o = {i % 2 ? expect : no_expect, 0, 0};
         gmd_request_ex(&d, "POST", "/v1/meshes", body, n, &o, &r);
         CHECK_MSG(r.status == 503, "%s: status %ld", i % 2 ? "Expect" : "no Expect", r.status);
+        /* answered before the body when asked to wait for 100, else after reading it all */
+        CHECK_MSG(i % 2 ? r.uploaded == 0 : r.uploaded == (curl_off_t)n,
+                  "%s: %lld of %zu bytes sent", i % 2 ? "Expect" : "no Expect",
+                  (long long)r.uploaded, n);
         char ra[16];
         CHECK(gmd_header(&r, "Retry-After", ra, sizeof ra) != NULL);
         gmd_resp_free(&r);
