@@ -185,6 +185,9 @@ static inline const double *gmi_mg_stencil(const gmi_mg_level *L, int64_t i, int
 
 typedef struct gmi_mg gmi_mg;
 
+/* Fine vectors of scratch a solving thread needs beside its levels' (grid_mg_solve.c). */
+#define GMI_MG_SCRATCH 4
+
 /* The levels of one anchor set over hierarchy h (retained): anchors merged per cell on
  * every level, Jacobi diagonals, Chebyshev bounds, the coarsest dense factor, and the
  * work vectors of the cycle. GM_E_SOLVER when the coarsest system is not positive
@@ -193,6 +196,10 @@ gm_status gmi_mg_create(const gmi_mg_hier *h, const gmi_anchor *anchors, size_t 
                         gm_error *err);
 void gmi_mg_free(gmi_mg *m);
 size_t gmi_mg_bytes(const gmi_mg *m);
+/* A second set of m's work vectors and scratch, for a thread solving beside m's
+ * (grid_mg_solve.c): the same levels, anchors and factor (read only during a solve), its own
+ * vectors. Freed by gmi_mg_free, before m. */
+gm_status gmi_mg_twin(const gmi_mg *m, gmi_mg **out, gm_error *err);
 
 typedef struct gmi_mg_result {
     int iterations;     /* max over the columns */
@@ -237,6 +244,9 @@ struct gmi_mg {
     int64_t band;   /* its lower bandwidth: entries further from the diagonal are zero */
     gmi_pool *pool; /* during a solve */
     size_t bytes;
+    double *block;         /* every level's work vectors, then the scratch */
+    double *scratch;       /* GMI_MG_SCRATCH fine vectors for the conjugate gradients */
+    const gmi_mg *twin_of; /* a twin (gmi_mg_twin): owns its work vectors only */
 };
 
 /* y = A x, or y = b − A x when b != NULL, on level l (stencil + anchor blocks). */

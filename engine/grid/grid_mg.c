@@ -180,34 +180,50 @@ typedef struct cell_term {
     double u[4];
 } cell_term;
 
-static int cmp_term(const void *a, const void *b)
+/* Where anchor a sits on a level (its cell, s = 2^-l of the fine coordinates) and its four
+ * bilinear weights. */
+static int64_t anchor_cell(const gmi_mg_level *L, double s, const gmi_anchor *a, double u[4])
 {
-    int64_t x = ((const cell_term *)a)->cell, y = ((const cell_term *)b)->cell;
-    return (x > y) - (x < y);
+    double gx = a->gx * s, gy = a->gy * s;
+    int64_t i0 = (int64_t)floor(gx), j0 = (int64_t)floor(gy);
+    i0 = i0 > L->w - 2 ? L->w - 2 : i0 < 0 ? 0 : i0;
+    j0 = j0 > L->h - 2 ? L->h - 2 : j0 < 0 ? 0 : j0;
+    double fx = gx - (double)i0, fy = gy - (double)j0;
+    u[0] = a->w * (1.0 - fx) * (1.0 - fy);
+    u[1] = a->w * fx * (1.0 - fy);
+    u[2] = a->w * (1.0 - fx) * fy;
+    u[3] = a->w * fx * fy;
+    return j0 * L->w + i0;
 }
 
-/* The anchors at level l's positions, merged per cell. `tmp` has room for n terms. */
+/*
+ * The anchors at level l's positions, merged per cell. They are grouped by a counting sort,
+ * which keeps the caller's order within a cell (as the stable merge sort it replaced did, so
+ * each block sums its anchors in the same order): sorting 33K anchors by comparison on each
+ * of six levels was most of the time making the levels (bench_table1 igea262k). `tmp` has
+ * room for n terms, `count` for the finest level's nodes + 1.
+ */
 static gm_status level_blocks(gmi_mg_lv *lv, int l, const gmi_anchor *an, size_t n, cell_term *tmp,
-                              gm_error *err)
+                              size_t *count, gm_error *err)
 {
     const gmi_mg_level *L = lv->op;
     const double s = ldexp(1.0, -l);
-    for (size_t a = 0; a < n; a++) {
-        double gx = an[a].gx * s, gy = an[a].gy * s;
-        int64_t i0 = (int64_t)floor(gx), j0 = (int64_t)floor(gy);
-        i0 = i0 > L->w - 2 ? L->w - 2 : i0 < 0 ? 0 : i0;
-        j0 = j0 > L->h - 2 ? L->h - 2 : j0 < 0 ? 0 : j0;
-        double fx = gx - (double)i0, fy = gy - (double)j0;
-        tmp[a].cell = j0 * L->w + i0;
-        tmp[a].u[0] = an[a].w * (1.0 - fx) * (1.0 - fy);
-        tmp[a].u[1] = an[a].w * fx * (1.0 - fy);
-        tmp[a].u[2] = an[a].w * (1.0 - fx) * fy;
-        tmp[a].u[3] = an[a].w * fx * fy;
-    }
-    qsort(tmp, n, sizeof *tmp, cmp_term);
-    size_t cells = 0;
+    const size_t ncell = (size_t)(L->w * L->h);
+    double u[4];
+    memset(count, 0, (ncell + 1) * sizeof *count);
     for (size_t a = 0; a < n; a++)
-        cells += a == 0 || tmp[a].cell != tmp[a - 1].cell;
+        count[anchor_cell(L, s, &an[a], u) + 1]++;
+    size_t cells = 0;
+    for (size_t c = 0; c < ncell; c++) {
+        cells += count[c + 1] > 0;
+        count[c + 1] += count[c];
+    }
+    for (size_t a = 0; a < n; a++) {
+        int64_t c = anchor_cell(L, s, &an[a], u);
+        cell_term *t = &tmp[count[c]++];
+        t->cell = c;
+        memcpy(t->u, u, sizeof u);
+    }
     lv->blk = gmi_calloc(cells ? cells : 1, sizeof *lv->blk);
     if (!lv->blk)
         return gmi_error_nomem(err, "multigrid anchors");
@@ -217,11 +233,11 @@ static gm_status level_blocks(gmi_mg_lv *lv, int l, const gmi_anchor *an, size_t
             b++;
         gmi_mg_block *k = &lv->blk[b];
         k->node = tmp[a].cell;
-        const double *u = tmp[a].u;
+        const double *v = tmp[a].u;
         int e = 0;
         for (int p = 0; p < 4; p++)
             for (int q = p; q < 4; q++)
-                k->a[e++] += u[p] * u[q];
+                k->a[e++] += v[p] * v[q];
     }
     lv->nblk = cells;
     return GM_OK;
@@ -362,12 +378,14 @@ void gmi_mg_free(gmi_mg *m)
         return;
     for (int l = 0; l < m->nl; l++) {
         gmi_mg_lv *lv = &m->lv[l];
-        gmi_free(lv->blk);
-        gmi_free(lv->dinv);
-        /* one block holds a level's work vectors */
-        gmi_free(lv->r);
+        if (!m->twin_of) {
+            gmi_free(lv->blk);
+            gmi_free(lv->dinv);
+        }
     }
-    gmi_free(m->chol);
+    gmi_free(m->block);
+    if (!m->twin_of)
+        gmi_free(m->chol);
     gmi_free(m);
 }
 
@@ -376,22 +394,56 @@ size_t gmi_mg_bytes(const gmi_mg *m)
     return m ? m->bytes : 0;
 }
 
-/* Work vectors: level 0 needs r, d, t (b and x are the caller's); coarser levels all 7. */
-static gm_status level_vectors(gmi_mg_lv *lv, int l, gm_error *err)
+/* Work vectors, every level's in one block with the solve's scratch (GMI_MG_SCRATCH fine
+ * vectors) at its end: level 0 needs r, d, t (b and x are the caller's), coarser levels all
+ * 7. One block is large enough for huge pages (core/alloc.c) where a level's alone was not:
+ * on 257² nodes the vectors in 4 KiB pages took 1,100-1,300 faults per solve and thread,
+ * several milliseconds (bench_table1 igea262k, the moved pin). */
+static gm_status work_block(gmi_mg *m, gm_error *err)
 {
-    const size_t n = (size_t)lv->op->n, nv = l == 0 ? 3 : 7;
-    double *v = gmi_malloc_array(nv * n, sizeof *v);
+    size_t len = GMI_MG_SCRATCH * (size_t)m->lv[0].op->n;
+    for (int l = 0; l < m->nl; l++)
+        len += (l == 0 ? 3 : 7) * (size_t)m->lv[l].op->n;
+    double *v = gmi_malloc_array(len, sizeof *v);
     if (!v)
         return gmi_error_nomem(err, "multigrid work vectors");
-    lv->r = v;
-    lv->d = v + n;
-    lv->t = v + 2 * n;
-    if (l > 0) {
-        lv->b = v + 3 * n;
-        lv->x = v + 4 * n;
-        lv->e = v + 5 * n;
-        lv->r2 = v + 6 * n;
+    m->block = v;
+    for (int l = 0; l < m->nl; l++) {
+        gmi_mg_lv *lv = &m->lv[l];
+        const size_t n = (size_t)lv->op->n;
+        lv->r = v;
+        lv->d = v + n;
+        lv->t = v + 2 * n;
+        if (l > 0) {
+            lv->b = v + 3 * n;
+            lv->x = v + 4 * n;
+            lv->e = v + 5 * n;
+            lv->r2 = v + 6 * n;
+        }
+        v += (l == 0 ? 3 : 7) * n;
     }
+    m->scratch = v;
+    m->bytes += len * sizeof *v;
+    return GM_OK;
+}
+
+gm_status gmi_mg_twin(const gmi_mg *m, gmi_mg **out, gm_error *err)
+{
+    *out = NULL;
+    gmi_mg *t = gmi_malloc_array(1, sizeof *t);
+    if (!t)
+        return gmi_error_nomem(err, "multigrid work vectors");
+    *t = *m;
+    t->twin_of = m;
+    t->pool = NULL;
+    t->block = NULL;
+    t->bytes = sizeof *t;
+    gm_status st = work_block(t, err);
+    if (st != GM_OK) {
+        gmi_mg_free(t);
+        return st;
+    }
+    *out = t;
     return GM_OK;
 }
 
@@ -401,9 +453,11 @@ gm_status gmi_mg_create(const gmi_mg_hier *h, const gmi_anchor *anchors, size_t 
     *out = NULL;
     gmi_mg *m = gmi_calloc(1, sizeof *m);
     cell_term *tmp = gmi_malloc_array(n ? n : 1, sizeof *tmp);
-    if (!m || !tmp) {
+    size_t *count = gmi_malloc_array((size_t)h->lv[0].n + 1, sizeof *count);
+    if (!m || !tmp || !count) {
         gmi_free(m);
         gmi_free(tmp);
+        gmi_free(count);
         return gmi_error_nomem(err, "multigrid anchors");
     }
     m->h = h;
@@ -413,20 +467,20 @@ gm_status gmi_mg_create(const gmi_mg_hier *h, const gmi_anchor *anchors, size_t 
         gmi_mg_lv *lv = &m->lv[l];
         lv->op = &h->lv[l];
         const size_t nn = (size_t)lv->op->n;
-        if ((st = level_blocks(lv, l, anchors, n, tmp, err)) != GM_OK)
+        if ((st = level_blocks(lv, l, anchors, n, tmp, count, err)) != GM_OK)
             break;
         lv->dinv = gmi_malloc_array(nn, sizeof *lv->dinv);
         if (!lv->dinv) {
             st = gmi_error_nomem(err, "multigrid levels");
             break;
         }
-        if ((st = level_vectors(lv, l, err)) != GM_OK)
-            break;
-        level_diag(lv, lv->r); /* r is free scratch until the first cycle */
-        m->bytes += lv->nblk * sizeof *lv->blk + nn * sizeof *lv->dinv +
-                    (l == 0 ? 3 : 7) * nn * sizeof(double);
+        m->bytes += lv->nblk * sizeof *lv->blk + nn * sizeof *lv->dinv;
     }
     gmi_free(tmp);
+    gmi_free(count);
+    if (st == GM_OK && (st = work_block(m, err)) == GM_OK)
+        for (int l = 0; l < m->nl; l++)
+            level_diag(&m->lv[l], m->lv[l].r); /* r is free scratch until the first cycle */
     if (st == GM_OK)
         st = coarsest_factor(m, err);
     if (st != GM_OK) {

@@ -2,9 +2,11 @@
  * The multigrid deformation solver (engine/grid/grid_mg*.c) against known answers: its
  * coarse operators against PᵀAP formed densely, its solutions against the direct CHOLMOD
  * solve on odd and even grids with few and many anchors and both smoothness operators, warm
- * starts, anchor updates, cancellation and every allocation failure; the worker pool's
+ * starts, the columns solved side by side (the one-thread answer bit for bit), anchor
+ * updates, cancellation and every allocation failure; the worker pool's
  * hand-over, spinning and sleeping, alone and with more pool threads than cores.
  */
+#include <math.h>
 #include <pthread.h>
 
 #include <geomask/geomask.h>
@@ -255,6 +257,47 @@ static void test_warm_start(void)
     gm_grid_free(g);
 }
 
+/* Below GM_MULTIGRID_SIDE_BY_SIDE_NODES the three coordinates are solved side by side, each
+ * on one thread: the answer is the one-thread answer bit for bit, whatever the thread count
+ * (split over threads, each loop's partial sums would differ in rounding). */
+static void test_columns_side_by_side(void)
+{
+    const int64_t w = 200, h = 150;
+    const size_t nn = (size_t)(w * h);
+    CHECK(nn <= GM_MULTIGRID_SIDE_BY_SIDE_NODES && nn >= 16384);
+    gm_grid *g = NULL;
+    gm_error err;
+    CHECK_OK(gm_grid_create(w, h, &g, NULL, &err), &err);
+    gm_grid_anchor a[26];
+    anchors_on_sheet(w, h, a, 26);
+    for (int i = 0; i < 26; i++) /* depth far larger than the sheet's x, y change */
+        a[i].target[2] += 0.3 * sin(0.7 * i);
+    double *one = malloc(3 * nn * sizeof *one), *x = malloc(3 * nn * sizeof *x);
+    const int threads[] = {1, 2, 3, 5};
+    gm_deform_stats s1 = {0};
+    for (int t = 0; t < 4; t++) {
+        gm_deform_options o;
+        gm_deform_options_init(&o);
+        o.solver = GM_SOLVER_MULTIGRID;
+        o.threads = threads[t];
+        gm_deform *d = NULL;
+        gm_deform_stats st;
+        CHECK_OK(gm_deform_create_ex(g, &o, a, 26, GM_STAGE_DEFORM_INITIAL, NULL, &d, &err), &err);
+        CHECK_OK(gm_deform_solve(d, t == 0 ? one : x, &st, NULL, &err), &err);
+        gm_deform_free(d);
+        if (t == 0) {
+            s1 = st;
+            continue;
+        }
+        CHECK_MSG(memcmp(one, x, 3 * nn * sizeof *x) == 0, "%d threads: max %.3g from one thread",
+                  threads[t], max_diff(one, x, 3 * nn));
+        CHECK_EQ_INT(st.iterations, s1.iterations);
+    }
+    free(one);
+    free(x);
+    gm_grid_free(g);
+}
+
 /* Adding and removing anchors gives the fresh solve of the resulting set. */
 static void test_updates(void)
 {
@@ -425,6 +468,6 @@ static void test_pool_hand_over(void)
 }
 
 GMT_MAIN(GMT_CASE(test_galerkin_matches_dense), GMT_CASE(test_matches_direct),
-         GMT_CASE(test_auto_and_names), GMT_CASE(test_warm_start), GMT_CASE(test_updates),
-         GMT_CASE(test_cancel), GMT_CASE(test_every_allocation_failure_is_nomem),
-         GMT_CASE(test_pool_hand_over))
+         GMT_CASE(test_auto_and_names), GMT_CASE(test_warm_start),
+         GMT_CASE(test_columns_side_by_side), GMT_CASE(test_updates), GMT_CASE(test_cancel),
+         GMT_CASE(test_every_allocation_failure_is_nomem), GMT_CASE(test_pool_hand_over))

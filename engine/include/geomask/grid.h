@@ -78,6 +78,10 @@ int gm_solver_parse(const char *name, gm_solver *out);
 /* Multigrid stops once an iteration moves no node by more than this many pixels (a pixel
  * measured on the anchors' affine fit, in world units per node). */
 #define GM_MULTIGRID_TOLERANCE_PX 1e-3
+/* Multigrid solves the three coordinates side by side, one thread each (up to three), on
+ * grids of up to this many nodes, and one after another with every thread in each above it
+ * (grid_mg_solve.c). */
+#define GM_MULTIGRID_SIDE_BY_SIDE_NODES (1 << 20)
 /* auto picks the direct solver below this many grid nodes. */
 #define GM_AUTO_DIRECT_NODES 4096
 
