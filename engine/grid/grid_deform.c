@@ -621,6 +621,7 @@ static gm_status solve_mg(gm_deform *d, solve_ws *ws, const affine *f, int warm,
     if (st != GM_OK)
         return st;
     d->stats.iterations = r.iterations;
+    d->solved_on = r.threads;
     if (!r.converged)
         return gmi_error(err, GM_E_SOLVER,
                          "multigrid did not converge in %d iterations (use solver 'direct')",

@@ -189,9 +189,9 @@ typedef struct gmi_mg gmi_mg;
 #define GMI_MG_SCRATCH 4
 
 /* The levels of one anchor set over hierarchy h (retained): anchors merged per cell on
- * every level, Jacobi diagonals, Chebyshev bounds, the coarsest dense factor, and the
- * work vectors of the cycle. GM_E_SOLVER when the coarsest system is not positive
- * definite. */
+ * every level, Jacobi diagonals, Chebyshev bounds, the coarsest dense factor, and one
+ * block with the work vectors of the cycle and the solve's scratch. GM_E_SOLVER when the
+ * coarsest system is not positive definite. */
 gm_status gmi_mg_create(const gmi_mg_hier *h, const gmi_anchor *anchors, size_t n, gmi_mg **out,
                         gm_error *err);
 void gmi_mg_free(gmi_mg *m);
@@ -205,6 +205,7 @@ typedef struct gmi_mg_result {
     int iterations;     /* max over the columns */
     double residual[3]; /* ‖b − K x‖ per column */
     int converged;
+    int threads; /* that solved: side by side the caller's and its helpers, else the pool's */
 } gmi_mg_result;
 
 /*
@@ -284,8 +285,9 @@ struct gm_deform {
     gm_solver solver; /* direct or multigrid */
     double tolerance_px;
     int threads;
-    gmi_mg *mg;   /* multigrid levels of the current anchors; NULL: remade at the solve */
-    double setup; /* per-size seconds spent at creation */
+    int solved_on; /* threads the last multigrid solve ran on (gmi_mg_result.threads) */
+    gmi_mg *mg;    /* multigrid levels of the current anchors; NULL: remade at the solve */
+    double setup;  /* per-size seconds spent at creation */
     gm_stage stage;
     gmi_anchor *anchors; /* current anchors, in the order of grid.h */
     int *corr_of;        /* per anchor: its correction column, or -1 when in K0 */

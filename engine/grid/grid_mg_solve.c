@@ -158,8 +158,8 @@ typedef struct solver_thread {
 
 static gm_status tick(solve_ctl *c)
 {
-    /* progress: about 12 iterations a column are expected */
-    double done = (double)atomic_load(&c->steps) / (3.0 * 12.0);
+    /* progress: about 20 iterations a column are expected (a final deformation's take 8-29) */
+    double done = (double)atomic_load(&c->steps) / (3.0 * 20.0);
     gm_status st = gmi_tick(c->tk, c->f0 + (c->f1 - c->f0) * GMI_MIN(0.95, done));
     if (st != GM_OK)
         atomic_store(&c->stop, 1);
@@ -230,6 +230,8 @@ static gm_status column(solver_thread *t, int col, gm_error *err)
     }
     c->iters[col] = iters;
     c->conv[col] = conv;
+    if (!conv && atomic_load(&c->stop))
+        return GM_OK; /* stopped: no report will read it */
     /* the true residual, for the report */
     gmi_mg_apply(m, 0, x, b, q);
     c->resid[col] = sqrt(dot(m, q, q));
@@ -294,7 +296,7 @@ static gm_status wait_helpers(solve_ctl *c, gm_error *err)
     pthread_mutex_lock(&c->mu);
     while (c->running > 0) {
         struct timespec until;
-        clock_gettime(CLOCK_REALTIME, &until);
+        clock_gettime(CLOCK_MONOTONIC, &until);
         until.tv_nsec += 5 * 1000000L;
         if (until.tv_nsec >= 1000000000L) {
             until.tv_sec++;
@@ -375,10 +377,15 @@ gm_status gmi_mg_solve(gmi_mg *m, const double *b, double *x, int warm, double t
     atomic_init(&c.steps, 0);
     atomic_init(&c.stop, 0);
     pthread_mutex_init(&c.mu, NULL);
-    pthread_cond_init(&c.done, NULL);
+    pthread_condattr_t ca;
+    pthread_condattr_init(&ca);
+    pthread_condattr_setclock(&ca, CLOCK_MONOTONIC); /* a wall-clock step must not stall ticks */
+    pthread_cond_init(&c.done, &ca);
+    pthread_condattr_destroy(&ca);
     self.ctl = &c;
     solver_thread helpers[2];
     int nh = side_by_side ? start_helpers(&c, helpers, GMI_MIN(threads, 3) - 1) : 0;
+    res->threads = side_by_side ? 1 + nh : gmi_pool_threads(m->pool);
     st = take_columns(&self, err);
     gm_status wst = wait_helpers(&c, err);
     if (st == GM_OK)

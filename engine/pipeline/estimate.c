@@ -121,15 +121,16 @@ static double grid_kept(gm_solver solver, double w, double h)
  * level's dense matrix. Measured 110-140 bytes per node (issue 9; spot 1024²: 138). On
  * grids where the coordinates are solved side by side (GM_MULTIGRID_SIDE_BY_SIDE_NODES),
  * each thread beside the caller's holds its own work vectors and scratch: 3 + 4 fine and 7
- * coarse vectors, 80 bytes per node (up to two such threads; params.threads 0 may mean
- * any number of cores).
+ * coarse vectors, measured 75 bytes per node on square lattices and up to 84 on strips a few
+ * nodes high (their coarse levels stop shrinking), counted as 96 (up to two such threads;
+ * params.threads 0 may mean any number of cores).
  */
 static double deform_multigrid(const gm_params *p, double w, double h, double anchors)
 {
     mg_shape m = mg_shape_of(w, h);
     double per_node = 32.0 + 25.0 + 32.0 + (p->smoothness == GM_SMOOTHNESS_PAPER ? 72.0 : 48.0);
     if (w * h <= (double)GM_MULTIGRID_SIDE_BY_SIDE_NODES && p->threads != 1)
-        per_node += 80.0 * (p->threads == 2 ? 1 : 2);
+        per_node += 96.0 * (p->threads == 2 ? 1 : 2);
     return per_node * w * h + anchors * (88.0 * m.levels + 40.0) + 8.0 * m.coarsest * m.coarsest;
 }
 

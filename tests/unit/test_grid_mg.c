@@ -2,8 +2,9 @@
  * The multigrid deformation solver (engine/grid/grid_mg*.c) against known answers: its
  * coarse operators against PᵀAP formed densely, its solutions against the direct CHOLMOD
  * solve on odd and even grids with few and many anchors and both smoothness operators, warm
- * starts, the columns solved side by side (the one-thread answer bit for bit), anchor
- * updates, cancellation and every allocation failure; the worker pool's
+ * starts, the columns solved side by side (the one-thread answer bit for bit, canceled at
+ * every report, every allocation failing), anchor updates, cancellation and every
+ * allocation failure; the worker pool's
  * hand-over, spinning and sleeping, alone and with more pool threads than cores.
  */
 #include <math.h>
@@ -284,6 +285,8 @@ static void test_columns_side_by_side(void)
         gm_deform_stats st;
         CHECK_OK(gm_deform_create_ex(g, &o, a, 26, GM_STAGE_DEFORM_INITIAL, NULL, &d, &err), &err);
         CHECK_OK(gm_deform_solve(d, t == 0 ? one : x, &st, NULL, &err), &err);
+        /* the helpers ran: the answer below is not the one thread's again */
+        CHECK_EQ_INT(d->solved_on, threads[t] < 3 ? threads[t] : 3);
         gm_deform_free(d);
         if (t == 0) {
             s1 = st;
@@ -293,6 +296,98 @@ static void test_columns_side_by_side(void)
                   threads[t], max_diff(one, x, 3 * nn));
         CHECK_EQ_INT(st.iterations, s1.iterations);
     }
+    free(one);
+    free(x);
+    gm_grid_free(g);
+}
+
+/* One multigrid solve of the 26 sheet anchors (their depth varied) on `threads` threads. */
+static gm_status solve_sheet(const gm_grid *g, const gm_grid_anchor *a, int threads, double *x,
+                             const gm_progress *pr)
+{
+    gm_deform_options o;
+    gm_deform_options_init(&o);
+    o.solver = GM_SOLVER_MULTIGRID;
+    o.threads = threads;
+    gm_deform *d = NULL;
+    gm_error err;
+    gm_status st = gm_deform_create_ex(g, &o, a, 26, GM_STAGE_DEFORM_INITIAL, NULL, &d, &err);
+    if (st == GM_OK)
+        st = gm_deform_solve(d, x, NULL, pr, &err);
+    gm_deform_free(d);
+    return st;
+}
+
+typedef struct cancel_after_ctx {
+    atomic_int cancel;
+    int reports, after;
+} cancel_after_ctx;
+
+static void cancel_after(void *user, gm_stage stage, double fraction)
+{
+    (void)stage, (void)fraction;
+    cancel_after_ctx *c = user;
+    if (++c->reports >= c->after)
+        atomic_store(&c->cancel, 1);
+}
+
+/* Side by side, a cancellation at any progress report ends in GM_E_CANCELED with nothing
+ * left allocated, or, raised after the last iteration, in the full answer; and every
+ * allocation that fails either fails the solve with GM_E_NOMEM or only means fewer helpers,
+ * the answer the one thread's bit for bit. */
+static void test_side_by_side_cancel_and_faults(void)
+{
+    const int64_t w = 130, h = 130;
+    const size_t nn = (size_t)(w * h);
+    gm_grid *g = NULL;
+    gm_error err;
+    CHECK_OK(gm_grid_create(w, h, &g, NULL, &err), &err);
+    gm_grid_anchor a[26];
+    anchors_on_sheet(w, h, a, 26);
+    for (int i = 0; i < 26; i++)
+        a[i].target[2] += 0.3 * sin(0.7 * i);
+    double *one = malloc(3 * nn * sizeof *one), *x = malloc(3 * nn * sizeof *x);
+    CHECK_OK(solve_sheet(g, a, 1, one, NULL), NULL);
+    for (int threads = 2; threads <= 3; threads++) {
+        int canceled = 0, finished = 0;
+        for (int after = 1; after < 400 && finished < 2; after++) {
+            cancel_after_ctx c = {0, 0, after};
+            gm_progress pr = {cancel_after, &c, &c.cancel};
+            gmt_fault_arm(0);
+            gm_status st = solve_sheet(g, a, threads, x, &pr);
+            long live = gmt_fault_disarm();
+            CHECK_MSG(live == 0, "%d threads, cancel at report %d: %ld blocks left", threads, after,
+                      live);
+            CHECK_MSG(st == GM_OK || st == GM_E_CANCELED, "%d threads, report %d: %s", threads,
+                      after, gm_status_name(st));
+            canceled += st == GM_E_CANCELED;
+            if (st == GM_OK) {
+                finished++;
+                CHECK(memcmp(one, x, 3 * nn * sizeof *x) == 0);
+            }
+        }
+        CHECK_MSG(canceled > 0 && finished == 2, "%d threads: %d canceled, %d finished", threads,
+                  canceled, finished);
+    }
+    int absorbed = 0;
+    for (long at = 1;; at++) {
+        gmt_fault_arm(at);
+        gm_status st = solve_sheet(g, a, 3, x, NULL);
+        long calls = atomic_load(&gmt_alloc_calls), live = gmt_fault_disarm();
+        CHECK_MSG(live == 0, "allocation %ld failing: %ld blocks left", at, live);
+        if (at > calls) {
+            CHECK_EQ_INT(st, GM_OK);
+            break;
+        }
+        CHECK_MSG(st == GM_OK || st == GM_E_NOMEM, "allocation %ld failing: %s", at,
+                  gm_status_name(st));
+        if (st == GM_OK) {
+            absorbed++;
+            CHECK_MSG(memcmp(one, x, 3 * nn * sizeof *x) == 0,
+                      "allocation %ld failing: answered, but not the one thread's", at);
+        }
+    }
+    CHECK_MSG(absorbed > 0, "no failing allocation was a helper's");
     free(one);
     free(x);
     gm_grid_free(g);
@@ -469,5 +564,6 @@ static void test_pool_hand_over(void)
 
 GMT_MAIN(GMT_CASE(test_galerkin_matches_dense), GMT_CASE(test_matches_direct),
          GMT_CASE(test_auto_and_names), GMT_CASE(test_warm_start),
-         GMT_CASE(test_columns_side_by_side), GMT_CASE(test_updates), GMT_CASE(test_cancel),
+         GMT_CASE(test_columns_side_by_side), GMT_CASE(test_side_by_side_cancel_and_faults),
+         GMT_CASE(test_updates), GMT_CASE(test_cancel),
          GMT_CASE(test_every_allocation_failure_is_nomem), GMT_CASE(test_pool_hand_over))
