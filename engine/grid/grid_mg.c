@@ -200,8 +200,10 @@ static int64_t anchor_cell(const gmi_mg_level *L, double s, const gmi_anchor *a,
  * The anchors at level l's positions, merged per cell. They are grouped by a counting sort,
  * which keeps the caller's order within a cell (as the stable merge sort it replaced did, so
  * each block sums its anchors in the same order): sorting 33K anchors by comparison on each
- * of six levels was most of the time making the levels (bench_table1 igea262k). `tmp` has
- * room for n terms, `count` for the finest level's nodes + 1.
+ * of six levels was about a fifth of making the levels (bench_table1 igea262k, a moved pin's
+ * final deformation: 0.021-0.028 s, 0.017-0.024 s with the counting sort). Each anchor's
+ * cell is found twice, to count and to place, rather than stored (a few floor()s against
+ * 16 bytes per anchor). `tmp` has room for n terms, `count` for the finest level's nodes + 1.
  */
 static gm_status level_blocks(gmi_mg_lv *lv, int l, const gmi_anchor *an, size_t n, cell_term *tmp,
                               size_t *count, gm_error *err)
@@ -396,9 +398,10 @@ size_t gmi_mg_bytes(const gmi_mg *m)
 
 /* Work vectors, every level's in one block with the solve's scratch (GMI_MG_SCRATCH fine
  * vectors) at its end: level 0 needs r, d, t (b and x are the caller's), coarser levels all
- * 7. One block is large enough for huge pages (core/alloc.c) where a level's alone was not:
- * on 257² nodes the vectors in 4 KiB pages took 1,100-1,300 faults per solve and thread,
- * several milliseconds (bench_table1 igea262k, the moved pin). */
+ * 7. One block is large enough for the huge-page hint (core/alloc.c) where a level's alone
+ * was not: on 257² nodes the vectors in 4 KiB pages took 1,100-1,300 faults per solve and
+ * thread, several milliseconds, where the block takes 0-830 (getrusage; bench_table1
+ * igea262k, its solves in one process: the first two 700-830, the later 0-310). */
 static gm_status work_block(gmi_mg *m, gm_error *err)
 {
     size_t len = GMI_MG_SCRATCH * (size_t)m->lv[0].op->n;

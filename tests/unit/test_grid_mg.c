@@ -120,6 +120,25 @@ static double max_diff(const double *a, const double *b, size_t n)
     return m;
 }
 
+/* One deformation with options o; `solved_on` (optional) receives the threads a multigrid
+ * solve ran on. */
+static gm_status solve_opts(const gm_grid *g, const gm_deform_options *o, const gm_grid_anchor *a,
+                            size_t n, double *xyz, gm_deform_stats *s, const gm_progress *pr,
+                            int *solved_on)
+{
+    gm_deform *d = NULL;
+    gm_error err;
+    gm_status st = gm_deform_create_ex(g, o, a, n, GM_STAGE_DEFORM_INITIAL, NULL, &d, &err);
+    if (st == GM_OK)
+        st = gm_deform_solve(d, xyz, s, pr, &err);
+    if (st != GM_OK && st != GM_E_CANCELED && st != GM_E_NOMEM)
+        fprintf(stderr, "solve: %s\n", err.msg);
+    if (st == GM_OK && solved_on)
+        *solved_on = d->solved_on;
+    gm_deform_free(d);
+    return st;
+}
+
 static gm_status solve_with(const gm_grid *g, gm_smoothness kind, gm_solver solver,
                             const gm_grid_anchor *a, size_t n, double *xyz, gm_deform_stats *s)
 {
@@ -127,15 +146,18 @@ static gm_status solve_with(const gm_grid *g, gm_smoothness kind, gm_solver solv
     gm_deform_options_init(&o);
     o.smoothness = kind;
     o.solver = solver;
-    gm_deform *d = NULL;
-    gm_error err;
-    gm_status st = gm_deform_create_ex(g, &o, a, n, GM_STAGE_DEFORM_INITIAL, NULL, &d, &err);
-    if (st == GM_OK)
-        st = gm_deform_solve(d, xyz, s, NULL, &err);
-    if (st != GM_OK)
-        fprintf(stderr, "solve: %s\n", err.msg);
-    gm_deform_free(d);
-    return st;
+    return solve_opts(g, &o, a, n, xyz, s, NULL, NULL);
+}
+
+/* Multigrid on `threads` threads. */
+static gm_status solve_on(const gm_grid *g, const gm_grid_anchor *a, size_t n, int threads,
+                          double *xyz, gm_deform_stats *s, const gm_progress *pr, int *solved_on)
+{
+    gm_deform_options o;
+    gm_deform_options_init(&o);
+    o.solver = GM_SOLVER_MULTIGRID;
+    o.threads = threads;
+    return solve_opts(g, &o, a, n, xyz, s, pr, solved_on);
 }
 
 /* Multigrid and CHOLMOD agree within the stopping tolerance (in pixels of the sheet). */
@@ -258,6 +280,14 @@ static void test_warm_start(void)
     gm_grid_free(g);
 }
 
+/* The sheet with its depth varied far more than its x, y: columns of unequal effort. */
+static void deep_sheet(int64_t w, int64_t h, gm_grid_anchor *a, size_t n)
+{
+    anchors_on_sheet(w, h, a, n);
+    for (size_t i = 0; i < n; i++)
+        a[i].target[2] += 0.3 * sin(0.7 * (double)i);
+}
+
 /* Below GM_MULTIGRID_SIDE_BY_SIDE_NODES the three coordinates are solved side by side, each
  * on one thread: the answer is the one-thread answer bit for bit, whatever the thread count
  * (split over threads, each loop's partial sums would differ in rounding). */
@@ -270,24 +300,16 @@ static void test_columns_side_by_side(void)
     gm_error err;
     CHECK_OK(gm_grid_create(w, h, &g, NULL, &err), &err);
     gm_grid_anchor a[26];
-    anchors_on_sheet(w, h, a, 26);
-    for (int i = 0; i < 26; i++) /* depth far larger than the sheet's x, y change */
-        a[i].target[2] += 0.3 * sin(0.7 * i);
+    deep_sheet(w, h, a, 26);
     double *one = malloc(3 * nn * sizeof *one), *x = malloc(3 * nn * sizeof *x);
     const int threads[] = {1, 2, 3, 5};
     gm_deform_stats s1 = {0};
     for (int t = 0; t < 4; t++) {
-        gm_deform_options o;
-        gm_deform_options_init(&o);
-        o.solver = GM_SOLVER_MULTIGRID;
-        o.threads = threads[t];
-        gm_deform *d = NULL;
         gm_deform_stats st;
-        CHECK_OK(gm_deform_create_ex(g, &o, a, 26, GM_STAGE_DEFORM_INITIAL, NULL, &d, &err), &err);
-        CHECK_OK(gm_deform_solve(d, t == 0 ? one : x, &st, NULL, &err), &err);
+        int on = 0;
+        CHECK_OK(solve_on(g, a, 26, threads[t], t == 0 ? one : x, &st, NULL, &on), NULL);
         /* the helpers ran: the answer below is not the one thread's again */
-        CHECK_EQ_INT(d->solved_on, threads[t] < 3 ? threads[t] : 3);
-        gm_deform_free(d);
+        CHECK_EQ_INT(on, threads[t] < 3 ? threads[t] : 3);
         if (t == 0) {
             s1 = st;
             continue;
@@ -301,32 +323,15 @@ static void test_columns_side_by_side(void)
     gm_grid_free(g);
 }
 
-/* One multigrid solve of the 26 sheet anchors (their depth varied) on `threads` threads. */
-static gm_status solve_sheet(const gm_grid *g, const gm_grid_anchor *a, int threads, double *x,
-                             const gm_progress *pr)
-{
-    gm_deform_options o;
-    gm_deform_options_init(&o);
-    o.solver = GM_SOLVER_MULTIGRID;
-    o.threads = threads;
-    gm_deform *d = NULL;
-    gm_error err;
-    gm_status st = gm_deform_create_ex(g, &o, a, 26, GM_STAGE_DEFORM_INITIAL, NULL, &d, &err);
-    if (st == GM_OK)
-        st = gm_deform_solve(d, x, NULL, pr, &err);
-    gm_deform_free(d);
-    return st;
-}
-
-typedef struct cancel_after_ctx {
+typedef struct cancel_ctx {
     atomic_int cancel;
-    int reports, after;
-} cancel_after_ctx;
+    int reports, after; /* cancel_after: at report number `after` */
+} cancel_ctx;
 
 static void cancel_after(void *user, gm_stage stage, double fraction)
 {
     (void)stage, (void)fraction;
-    cancel_after_ctx *c = user;
+    cancel_ctx *c = user;
     if (++c->reports >= c->after)
         atomic_store(&c->cancel, 1);
 }
@@ -343,18 +348,16 @@ static void test_side_by_side_cancel_and_faults(void)
     gm_error err;
     CHECK_OK(gm_grid_create(w, h, &g, NULL, &err), &err);
     gm_grid_anchor a[26];
-    anchors_on_sheet(w, h, a, 26);
-    for (int i = 0; i < 26; i++)
-        a[i].target[2] += 0.3 * sin(0.7 * i);
+    deep_sheet(w, h, a, 26);
     double *one = malloc(3 * nn * sizeof *one), *x = malloc(3 * nn * sizeof *x);
-    CHECK_OK(solve_sheet(g, a, 1, one, NULL), NULL);
+    CHECK_OK(solve_on(g, a, 26, 1, one, NULL, NULL, NULL), NULL);
     for (int threads = 2; threads <= 3; threads++) {
         int canceled = 0, finished = 0;
         for (int after = 1; after < 400 && finished < 2; after++) {
-            cancel_after_ctx c = {0, 0, after};
+            cancel_ctx c = {0, 0, after};
             gm_progress pr = {cancel_after, &c, &c.cancel};
             gmt_fault_arm(0);
-            gm_status st = solve_sheet(g, a, threads, x, &pr);
+            gm_status st = solve_on(g, a, 26, threads, x, NULL, &pr, NULL);
             long live = gmt_fault_disarm();
             CHECK_MSG(live == 0, "%d threads, cancel at report %d: %ld blocks left", threads, after,
                       live);
@@ -372,7 +375,7 @@ static void test_side_by_side_cancel_and_faults(void)
     int absorbed = 0;
     for (long at = 1;; at++) {
         gmt_fault_arm(at);
-        gm_status st = solve_sheet(g, a, 3, x, NULL);
+        gm_status st = solve_on(g, a, 26, 3, x, NULL, NULL, NULL);
         long calls = atomic_load(&gmt_alloc_calls), live = gmt_fault_disarm();
         CHECK_MSG(live == 0, "allocation %ld failing: %ld blocks left", at, live);
         if (at > calls) {
@@ -429,11 +432,6 @@ static void test_updates(void)
     gm_grid_free(g);
 }
 
-typedef struct cancel_ctx {
-    atomic_int cancel;
-    int reports;
-} cancel_ctx;
-
 static void cancel_late(void *user, gm_stage stage, double fraction)
 {
     (void)stage;
@@ -457,7 +455,7 @@ static void test_cancel(void)
     o.solver = GM_SOLVER_MULTIGRID;
     gm_deform *d = NULL;
     CHECK_OK(gm_deform_create_ex(g, &o, a, 26, GM_STAGE_DEFORM_INITIAL, NULL, &d, &err), &err);
-    cancel_ctx c = {0, 0};
+    cancel_ctx c = {0, 0, 0};
     gm_progress pr = {cancel_late, &c, &c.cancel};
     gmt_fault_arm(0);
     gm_status st = gm_deform_solve(d, x, NULL, &pr, &err);
