@@ -98,7 +98,7 @@ static gm_status apply(const char *key, const json_t *v, gm_params *p, long *i, 
                         : !strcmp(key, "geodesics") ? "\"heat\" or \"fmm\""
                         : !strcmp(key, "model")
                             ? "\"auto\", \"geodesic\", \"isometric\" or \"camera\""
-                        : !strcmp(key, "uv_solve") ? "\"arap\" or \"none\""
+                        : !strcmp(key, "uv_solve") ? "\"auto\", \"arap\", \"asap\" or \"none\""
                         : !strcmp(key, "solver")   ? "\"auto\", \"direct\" or \"multigrid\""
                                                    : "\"harmonic\" or \"none\"");
         return GM_OK;

@@ -175,7 +175,7 @@ static int matching_option(cli_job *j, const char *a, int *i, int argc, char **a
                 "--model: expected auto, geodesic, isometric or camera, got '%s'", v);
     } else if (!strcmp(a, "--uv-solve")) {
         if (gm_uv_solve_parse(v, &p->uv_solve))
-            return cli_usage_error("--uv-solve: expected arap or none, got '%s'", v);
+            return cli_usage_error("--uv-solve: expected auto, arap, asap or none, got '%s'", v);
     } else if (gm_uv_fill_parse(v, &p->uv_fill)) {
         return cli_usage_error("--uv-fill: expected harmonic or none, got '%s'", v);
     }

@@ -36,7 +36,7 @@
  * after the mesh geodesics, so its figure is the geodesic path's (the image fields, the
  * matching and the uv solve), which bounds the camera's (no image fields, no uv solve,
  * a visibility pass of 48 bytes per vertex) and the isometric model's (flat fields of the
- * same size, no geodesic state). The robust uv solve (params.uv_solve arap) factors a
+ * same size, no geodesic state). The robust uv solve (params.uv_solve arap, asap, auto) factors a
  * Laplacian over the mesh after the image fields are freed (uv_solve_term; measured 760
  * bytes per vertex on nefertiti 200K).
  */
@@ -181,7 +181,7 @@ static double image_nodes(const gm_params *p, double n)
     return step > 1 ? ceil(n / (step * step)) + 2.0 * sqrt(n) / step + 1.0 : n;
 }
 
-/* The robust uv solve over the matches (uv_solve.c, params.uv_solve arap): its Laplacian
+/* The robust uv solve over the matches (uv_solve.c, params.uv_solve other than none): its Laplacian
  * over the mesh factored by CHOLMOD (V·log V, as the harmonic fill's), per-triangle local
  * rotations and per-vertex targets, weights and unknowns. */
 static double uv_solve_term(double v, double t)
@@ -271,7 +271,7 @@ void gm_estimate_memory(const gm_mesh *mesh, int64_t width, int64_t height, size
      * the uv solve over the matches */
     st[GM_STAGE_MATCHING] =
         fmax(before + 8.0 * kk * n + kk * n + n + 16.0 * kk * kk + 40.0 * v,
-             params->uv_solve == GM_UV_SOLVE_ARAP ? before + 32.0 * v + uv_solve_term(v, t) : 0.0);
+             params->uv_solve != GM_UV_SOLVE_NONE ? before + 32.0 * v + uv_solve_term(v, t) : 0.0);
     st[GM_STAGE_DEFORM_FINAL] = deform_term(params, lf.w, lf.h, kk + v) + hier_f + extra_f +
                                 kept_i + 2.0 * surfaces + carried + mstate + 48.0 * (kk + v) +
                                 16.0 * kk * kk;

@@ -125,6 +125,7 @@ static void restore_info(gm_result_info *in, const gm_result_info *p)
     in->visible = p->visible;
     in->uv_solve = p->uv_solve;
     in->uv_solve.seconds = 0;
+    in->uv_energy = p->uv_energy;
     in->uv_shift_median = p->uv_shift_median;
     in->uv_shift_p95 = p->uv_shift_p95;
     in->uv_shift_max = p->uv_shift_max;

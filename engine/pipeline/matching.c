@@ -246,8 +246,22 @@ static void drop_border(gmi_run *x)
     x->r->info.unmatched += x->r->info.border_matches;
 }
 
+/* The energy of the final uv (SPEC 2.6): none with the camera model (its matches are the
+ * projection, the truth for what it sees) and with uv_solve none; auto: as rigid as
+ * possible with the isometric model, whose test found the image's metric to be the mesh's,
+ * as similar as possible with the geodesic one. */
+static gm_uv_solve_mode uv_energy(const gmi_run *x)
+{
+    gm_uv_solve_mode m = x->job->params.uv_solve;
+    if (x->model == GM_MODEL_CAMERA || m == GM_UV_SOLVE_NONE)
+        return GM_UV_SOLVE_NONE;
+    if (m == GM_UV_SOLVE_AUTO)
+        return x->model == GM_MODEL_ISOMETRIC ? GM_UV_SOLVE_ARAP : GM_UV_SOLVE_ASAP;
+    return m;
+}
+
 /* The final positions: the robust uv solve over the matches and the holes between them. */
-static gm_status solve_uv(gmi_run *x, gm_error *err)
+static gm_status solve_uv(gmi_run *x, gm_uv_solve_mode energy, gm_error *err)
 {
     const gm_job *job = x->job;
     size_t nv1 = x->nv ? x->nv : 1;
@@ -276,7 +290,7 @@ static gm_status solve_uv(gmi_run *x, gm_error *err)
         pin_px[2 * c + 1] = x->cons[c].y;
     }
     gm_uv_solve_params up;
-    gm_uv_solve_params_init(&up);
+    gm_uv_solve_params_init(&up, energy);
     up.scale = x->iso_scale > 0 ? 1.0 / x->iso_scale : 0;
     if (st == GM_OK)
         st = gm_uv_solve(job->mesh, x->r->pixels, w, region, pin, pin_px, x->k, &up, x->r->uvpx,
@@ -316,7 +330,7 @@ gm_status gmi_run_matching(gmi_run *x, gm_error *err)
         st = match_camera(x, err);
     } else {
         st = match_fields(x, err);
-        if (st == GM_OK && x->job->params.uv_solve == GM_UV_SOLVE_ARAP)
+        if (st == GM_OK && uv_energy(x) != GM_UV_SOLVE_NONE)
             drop_border(x); /* the paper's path keeps them */
     }
     gmi_free(x->fs); /* the largest array of a run: gone before the final solve */
@@ -332,8 +346,9 @@ gm_status gmi_run_matching(gmi_run *x, gm_error *err)
         x->r->info.matched = n - (int64_t)x->k;
         x->r->info.unmatched = x->r->info.candidates - x->r->info.matched;
     }
-    if (x->model != GM_MODEL_CAMERA && x->job->params.uv_solve == GM_UV_SOLVE_ARAP)
-        st = solve_uv(x, err);
+    x->r->info.uv_energy = uv_energy(x);
+    if (x->r->info.uv_energy != GM_UV_SOLVE_NONE)
+        st = solve_uv(x, x->r->info.uv_energy, err);
     else
         memcpy(x->r->uvpx, x->r->pixels, 2 * x->nv * sizeof(double));
     if (st != GM_OK)

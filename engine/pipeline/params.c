@@ -23,7 +23,7 @@ void gm_params_init(gm_params *p)
     p->image_step = 0;
     p->grid_step = 0;
     p->model = GM_MODEL_AUTO;
-    p->uv_solve = GM_UV_SOLVE_ARAP;
+    p->uv_solve = GM_UV_SOLVE_AUTO;
     p->relief_amplitude = 0;
     p->relief_scale = 8;
     p->relief_subdivide = 0;
@@ -71,7 +71,8 @@ gm_status gm_params_check(const gm_params *p, gm_error *err)
     if (p->model != GM_MODEL_AUTO && p->model != GM_MODEL_GEODESIC &&
         p->model != GM_MODEL_ISOMETRIC && p->model != GM_MODEL_CAMERA)
         return gmi_error(err, GM_E_INVALID_ARG, "model: unknown model");
-    if (p->uv_solve != GM_UV_SOLVE_ARAP && p->uv_solve != GM_UV_SOLVE_NONE)
+    if (p->uv_solve != GM_UV_SOLVE_ARAP && p->uv_solve != GM_UV_SOLVE_NONE &&
+        p->uv_solve != GM_UV_SOLVE_ASAP && p->uv_solve != GM_UV_SOLVE_AUTO)
         return gmi_error(err, GM_E_INVALID_ARG, "uv_solve: unknown mode");
     if (p->weld != 0 && p->weld != 1)
         return gmi_error(err, GM_E_INVALID_ARG, "weld must be 0 or 1");

@@ -19,7 +19,10 @@ const char *gm_uv_fill_name(gm_uv_fill f)
 
 const char *gm_uv_solve_name(gm_uv_solve_mode m)
 {
-    return m == GM_UV_SOLVE_NONE ? "none" : "arap";
+    return m == GM_UV_SOLVE_NONE   ? "none"
+           : m == GM_UV_SOLVE_ASAP ? "asap"
+           : m == GM_UV_SOLVE_AUTO ? "auto"
+                                   : "arap";
 }
 
 int gm_uv_solve_parse(const char *name, gm_uv_solve_mode *out)
@@ -28,6 +31,10 @@ int gm_uv_solve_parse(const char *name, gm_uv_solve_mode *out)
         *out = GM_UV_SOLVE_ARAP;
     else if (!strcmp(name, "none"))
         *out = GM_UV_SOLVE_NONE;
+    else if (!strcmp(name, "asap"))
+        *out = GM_UV_SOLVE_ASAP;
+    else if (!strcmp(name, "auto"))
+        *out = GM_UV_SOLVE_AUTO;
     else
         return -1;
     return 0;

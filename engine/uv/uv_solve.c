@@ -16,11 +16,22 @@
  * c, the median diagonal of the rigid part, makes λ independent of mesh size and units.
  * λ = 0.002: on the astronaut landmarks on Igea 0.01 left 0.03 % cracks and p95 conformal
  * 2.76, 0.003 0.022 % and 2.37, 0.002 0.017 % and 2.22 (flips 0.02–0.03 % throughout); on
- * the wave truth case at 512² (k = 12) 0.01 gave 0.32 px mean, 0.002 0.26, 0.001 0.23. An
- * as-similar-as-possible energy (each triangle its own scale) measured p95 1.53–1.95 but
- * 0.24–0.39 % cracks (its scale wanders) and was not kept.
- * A map that mirrors the mesh (pixel y runs down) is solved with y negated, so that R_T
- * stays a rotation.
+ * the wave truth case at 512² (k = 12) 0.01 gave 0.32 px mean, 0.002 0.26, 0.001 0.23.
+ *
+ * As similar as possible (scale_range > 1): s·R_T becomes s_T·R_T, the similarity nearest
+ * J_T (the minimum over s_T of the energy is then LSCM's conformal energy), with s_T clamped
+ * to [s / range, s · range]. It is the geodesic model's energy: there the image is another
+ * object's (a face photo pressed on a bust) and its proportions differ from the mesh's; a
+ * rigid map spreads the difference as stretch (squeezed eyes), a similar one as scale. On
+ * the astronaut landmarks: conformal p95 2.22 (rigid, λ 0.002) → 1.44 at range 2 and λ 1e-4,
+ * cracks 0.018 % → 0, flipped 0.027 % → 0.067 %; exact pinned LSCM over the same triangles,
+ * the conformal optimum, has 1.25. Unclamped, the scale wanders: 0.24–0.33 % cracks (an edge's
+ * stretch over 4× the median) at λ 1e-4–0.002; range 1.5 measured 1.50 and 0 cracks, range 3 (λ
+ * 1e-6) 1.38 and 0. λ at range 2: 0.002 2.03 (cracks 0.029 %), 0.0005 1.63 (0.011 %), 0.0001 1.44
+ * (0), 1e-6 1.45 (0, flipped 0.088 %): the smaller, the more the map leans on the pins alone. The
+ * cost is the geodesic sphere, whose approximate truth is a geodesic polar map (not conformal: 1.57
+ * at its rim): 1.53 px mean (rigid) → 4.38 (tests/accuracy/test_truth.c). A map that mirrors the
+ * mesh (pixel y runs down) is solved with y negated, so that R_T stays a rotation.
  */
 #include <math.h>
 #include <string.h>
@@ -31,9 +42,11 @@
 #include "core/internal.h"
 #include "solver/solver.h"
 
-void gm_uv_solve_params_init(gm_uv_solve_params *p)
+void gm_uv_solve_params_init(gm_uv_solve_params *p, gm_uv_solve_mode mode)
 {
-    p->data_weight = 0.002;
+    int similar = mode == GM_UV_SOLVE_ASAP;
+    p->data_weight = similar ? 1e-4 : 0.002;
+    p->scale_range = similar ? 2.0 : 1.0;
     p->iterations = 30;
     p->scale = 0;
     p->tolerance = 1e-3;
@@ -193,8 +206,12 @@ static gm_status assemble(solve *s, const double *w, double lambda, gm_error *er
     return st;
 }
 
-/* One local/global iteration; returns the largest move of a free vertex (px). */
-static gm_status iterate(solve *s, const double *target, double scale, double *moved, gm_error *err)
+/* One local/global iteration; returns the largest move of a free vertex (px). range > 1:
+ * each triangle at the scale of its nearest similarity, [a −b; b a] with a, b the means of
+ * J's diagonal and of its antidiagonal's difference: s_T = |(a, b)| = a·cos + b·sin for the
+ * rotation nearest J, clamped around `scale`. */
+static gm_status iterate(solve *s, const double *target, double scale, double range, double *moved,
+                         gm_error *err)
 {
     memset(s->rhs, 0, 2 * s->nfree * sizeof *s->rhs);
     for (size_t i = 0; i < s->nt; i++) {
@@ -209,7 +226,11 @@ static gm_status iterate(solve *s, const double *target, double scale, double *m
         }
         double co, si;
         gmi_rotation2(j[0], j[1], j[2], j[3], &co, &si);
-        double r[4] = {scale * co, -scale * si, scale * si, scale * co};
+        double sc = scale;
+        if (range > 1)
+            sc = fmin(fmax(0.5 * (co * (j[0] + j[3]) + si * (j[2] - j[1])), scale / range),
+                      scale * range);
+        double r[4] = {sc * co, -sc * si, sc * si, sc * co};
         for (int a = 0; a < 3; a++) {
             uint32_t v = o->v[a];
             double gu = o->area * (o->gx[a] * r[0] + o->gy[a] * r[1]);
@@ -308,6 +329,8 @@ gm_status gm_uv_solve(const gm_mesh *mesh, const double *target, const double *w
     double scale = p->scale;
     orientation_scale(&s, target, &s.flip, &scale);
     stats->scale = scale;
+    stats->data_weight = p->data_weight;
+    stats->scale_range = p->scale_range;
     stats->mirrored = s.flip < 0;
     /* start from the targets; free vertices without one from the mean of the pins */
     double mx = 0, my = 0;
@@ -334,7 +357,7 @@ gm_status gm_uv_solve(const gm_mesh *mesh, const double *target, const double *w
     }
     for (int it = 0; s.nfree && it < p->iterations; it++) {
         double moved = 0;
-        if ((st = iterate(&s, target, scale, &moved, err)) != GM_OK)
+        if ((st = iterate(&s, target, scale, p->scale_range, &moved, err)) != GM_OK)
             goto done;
         stats->iterations = it + 1;
         stats->last_move = moved;

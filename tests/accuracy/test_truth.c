@@ -21,6 +21,7 @@ typedef struct truth_run {
     double coverage, flipped;
     size_t pairs;
     gm_model model;
+    gm_uv_solve_mode energy; /* the uv solve's energy that ran */
 } truth_run;
 
 static truth_run run_case(gmt_synth_params p, const char *name, gm_model model,
@@ -74,12 +75,13 @@ static truth_run run_case(gmt_synth_params p, const char *name, gm_model model,
         t.flipped = in->metrics.uv_flipped;
         t.pairs = in->n_pairs;
         t.model = in->model;
+        t.energy = in->uv_energy;
         fprintf(stderr,
-                "%-22s %4lld px k=%2zu %-9s: uv error mean %.3f p95 %.3f max %.2f px (n=%zu; "
+                "%-22s %4lld px k=%2zu %-9s %-4s: uv error mean %.3f p95 %.3f max %.2f px (n=%zu; "
                 "matches %.3f / %.3f), coverage %.3f, flipped %.4f, pairs %zu, %.2f s\n",
-                name, (long long)p.size, c.k, gm_model_name(in->model), t.uv.mean, t.uv.p95,
-                t.uv.max, t.uv.n, t.matches.mean, t.matches.p95, t.coverage, t.flipped, t.pairs,
-                in->total_seconds);
+                name, (long long)p.size, c.k, gm_model_name(in->model),
+                gm_uv_solve_name(in->uv_energy), t.uv.mean, t.uv.p95, t.uv.max, t.uv.n,
+                t.matches.mean, t.matches.p95, t.coverage, t.flipped, t.pairs, in->total_seconds);
         free(skip);
         free(px);
     }
@@ -99,15 +101,16 @@ static void test_isometric_truth_cases(void)
             for (size_t q = 0; q < 2; q++) {
                 gmt_synth_params p = {shapes[s], sizes[z], 0, ks[q], 1500, 8, 0, 120};
                 truth_run t = run_case(p, shapes[s] == GMT_CYLINDER ? "cylinder" : "wave",
-                                       GM_MODEL_AUTO, GM_UV_SOLVE_ARAP);
+                                       GM_MODEL_AUTO, GM_UV_SOLVE_AUTO);
                 CHECK_EQ_INT(t.model, GM_MODEL_ISOMETRIC);
+                CHECK_EQ_INT(t.energy, GM_UV_SOLVE_ARAP);
                 CHECK_MSG(t.uv.mean <= 0.3, "mean %.3f px", t.uv.mean);
                 CHECK_MSG(t.uv.p95 <= 0.8, "p95 %.3f px", t.uv.p95);
                 CHECK(t.coverage >= 0.99);
                 CHECK(t.flipped == 0);
             }
     gmt_synth_params p = {GMT_WAVE, 256, 1, 12, 1500, 8, 0, 0};
-    truth_run t = run_case(p, "wave (quads)", GM_MODEL_AUTO, GM_UV_SOLVE_ARAP);
+    truth_run t = run_case(p, "wave (quads)", GM_MODEL_AUTO, GM_UV_SOLVE_AUTO);
     CHECK_EQ_INT(t.model, GM_MODEL_ISOMETRIC);
     CHECK(t.uv.mean <= 0.3 && t.uv.p95 <= 0.8);
     CHECK(t.coverage >= 0.99 && t.flipped == 0);
@@ -174,13 +177,27 @@ static void test_paper_wave_256(void)
     CHECK(t.flipped <= 0.01);
 }
 
+/* The sphere's approximate truth is a geodesic polar map of the hemisphere (distances from
+ * the pole kept; not conformal: 1.57 at the rim), the one case where the geodesic matching
+ * is the answer. The default (auto: as similar as possible on the geodesic path) keeps
+ * angles instead, measured 4.38 px mean, p95 7.42; as rigid as possible stays nearer the
+ * matches, 1.53 / 3.70 (the matches themselves 3.46 / 7.72). SPEC 2.6 says why the default
+ * is the conformal one (a different image pressed on: the astronaut on Igea, conformal p95
+ * 2.22 -> 1.44); both keep their regression bounds here. */
 static void test_sphere_256(void)
 {
     gmt_synth_params p = {GMT_SPHERE, 256, 0, 12, 0, 8, 0, 0};
-    truth_run t = run_case(p, "sphere (approx. truth)", GM_MODEL_AUTO, GM_UV_SOLVE_ARAP);
+    truth_run t = run_case(p, "sphere (approx. truth)", GM_MODEL_AUTO, GM_UV_SOLVE_AUTO);
     CHECK_EQ_INT(t.model, GM_MODEL_GEODESIC); /* not developable: no isometry passes */
-    CHECK(t.uv.mean <= 4.0);
+    CHECK_EQ_INT(t.energy, GM_UV_SOLVE_ASAP);
+    CHECK(t.uv.mean <= 5.0);
     CHECK(t.uv.p95 <= 8.5);
+    CHECK(t.coverage >= 0.55 && t.coverage <= 0.68);
+    CHECK(t.flipped <= 0.002);
+    t = run_case(p, "sphere (approx. truth)", GM_MODEL_AUTO, GM_UV_SOLVE_ARAP);
+    CHECK_EQ_INT(t.energy, GM_UV_SOLVE_ARAP);
+    CHECK(t.uv.mean <= 2.0);
+    CHECK(t.uv.p95 <= 4.5);
     CHECK(t.coverage >= 0.58 && t.coverage <= 0.68);
     CHECK(t.flipped <= 0.002);
 }

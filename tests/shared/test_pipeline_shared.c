@@ -11,10 +11,11 @@
  *     conformal distortion beyond the projection's own (+2 %) — a photo's texture is
  *     foreshortened where the surface turns away, and that is the truth, not a defect;
  *   - the astronaut landmarks (a different person's face: no camera fits) take the geodesic
- *     model; its conformal distortion is bounded against LSCM-front's on the triangles both
- *     maps cover (issue 8 asks for no worse; the as-rigid-as-possible uv are 1.6x: see the
- *     check); the misplaced landmark (vertex 26064, on the back of the head) is dropped and
- *     named, and the features land on Igea's.
+ *     model and its as-similar-as-possible uv; their conformal distortion is bounded against
+ *     the conformal optimum over the same triangles (pinned LSCM over exactly them) and
+ *     against LSCM-front's (issue 8 asks for no worse than LSCM-front, which covers less:
+ *     see the check); the misplaced landmark (vertex 26064, on the back of the head) is
+ *     dropped and named, and the features land on Igea's.
  */
 #include <stdio.h>
 
@@ -195,6 +196,34 @@ static int projection_truth(const loaded *l, const double *px, const uint8_t *tr
     return 0;
 }
 
+/* The conformal optimum over the triangles a map covers: pinned LSCM over the same triangles
+ * (those of edge-connected parts with two pins or more; LSCM cannot place the others), its
+ * conformal figures there. NaN when it cannot be solved. */
+static gmt_uv_stats lscm_over(const gm_mesh *mesh, const uint8_t *tri, const gm_constraint *pins,
+                              size_t np)
+{
+    gmt_uv_stats out = {0, NAN, NAN, NAN, NAN};
+    size_t nv = gm_mesh_vertex_count(mesh), nt = gm_mesh_triangle_count(mesh);
+    uint32_t *comp = malloc((nt ? nt : 1) * sizeof *comp);
+    uint8_t *pinned = calloc(nv ? nv : 1, 1), *mask = malloc(nt ? nt : 1);
+    double *uv = malloc(2 * (nv ? nv : 1) * sizeof *uv);
+    size_t nc = comp ? gmt_edge_components(mesh, tri, comp) : SIZE_MAX;
+    size_t *npin = nc != SIZE_MAX ? calloc(nc ? nc : 1, sizeof *npin) : NULL;
+    if (pinned && mask && uv && npin) {
+        for (size_t q = 0; q < np; q++)
+            pinned[pins[q].vertex] = 1;
+        gm_error e;
+        if (gmt_component_pins(mesh, comp, nc, pinned, npin) == 0) {
+            for (size_t t = 0; t < nt; t++)
+                mask[t] = tri[t] && npin[comp[t]] >= 2;
+            if (gmt_lscm(mesh, mask, pins, np, GMT_LSCM_AUTO, uv, NULL, &e) == GM_OK)
+                out = gmt_uv_stats_of(mesh, mask, uv);
+        }
+    }
+    free(comp), free(pinned), free(mask), free(uv), free(npin);
+    return out;
+}
+
 static void test_every_shared_constraint_file_runs(void)
 {
     int ran = 0;
@@ -263,6 +292,8 @@ static void test_every_shared_constraint_file_runs(void)
                 truth_p95, median, 100 * ls.flipped, ls.conformal_p95, lscm_median,
                 in->total_seconds);
             CHECK_EQ_INT(in->model, sc->model);
+            CHECK_EQ_INT(in->uv_energy,
+                         sc->model == GM_MODEL_CAMERA ? GM_UV_SOLVE_NONE : GM_UV_SOLVE_ASAP);
             CHECK_MSG(m->coverage >= 0.95 * sc->coverage && m->coverage <= 1.0, "coverage %.3f",
                       m->coverage);
             CHECK_MSG(m->uv_flipped <= 0.001, "flipped %.4f %%", 100 * m->uv_flipped);
@@ -274,11 +305,26 @@ static void test_every_shared_constraint_file_runs(void)
                           "conformal p95 %.3f, the projection's own %.3f", mm->conformal_p95,
                           truth_p95);
             } else {
-                /* issue 8 asks for no worse than LSCM-front; measured 1.91 against 1.21 on the
-                 * triangles both cover (2.22 over the whole matched region): an as-rigid-as-
-                 * possible map keeps areas (p5..p95 0.65..1.73) where LSCM keeps angles and
-                 * not areas; bounded here at 2x so that a regression shows */
-                CHECK_MSG(ours_front.conformal_p95 <= 2.0 * lscm_both.conformal_p95,
+                /* issue 8 asks for no worse than LSCM-front (1.21 over its camera-facing
+                 * patch). The map here covers more (the matched region, 73 % of the
+                 * vertices), and over those triangles the conformal optimum itself — pinned
+                 * LSCM over exactly them — has 1.25, 1.31 on the triangles both cover: no map
+                 * of this region reaches 1.21. Measured (as similar as possible, the
+                 * geodesic model's default): 1.44 over the region (as rigid as possible had
+                 * 2.22), 1.51 on the shared triangles (1.91). Bounded near the optimum and
+                 * near LSCM-front, so that a regression shows. */
+                gmt_uv_stats opt = lscm_over(l.mesh, tri, pins, np);
+                fprintf(stderr,
+                        "    the conformal optimum over our triangles (pinned LSCM, %zu): p95 "
+                        "%.3f; ours %.3f\n",
+                        opt.triangles, opt.conformal_p95, mm->conformal_p95);
+                CHECK_MSG(mm->conformal_p95 <= 1.2 * opt.conformal_p95,
+                          "conformal p95 %.3f, the optimum over the same triangles %.3f",
+                          mm->conformal_p95, opt.conformal_p95);
+                CHECK_MSG(mm->conformal_p95 <= 1.3 * ls.conformal_p95,
+                          "conformal p95 %.3f, LSCM-front %.3f", mm->conformal_p95,
+                          ls.conformal_p95);
+                CHECK_MSG(ours_front.conformal_p95 <= 1.35 * lscm_both.conformal_p95,
                           "conformal p95 %.3f, LSCM-front %.3f on the same triangles",
                           ours_front.conformal_p95, lscm_both.conformal_p95);
             }

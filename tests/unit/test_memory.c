@@ -19,7 +19,7 @@ typedef struct variant {
     gm_smoothness smoothness;
 } variant;
 
-static const variant DEFAULTS = {GM_SOLVER_AUTO, GM_MODEL_AUTO, GM_UV_SOLVE_ARAP,
+static const variant DEFAULTS = {GM_SOLVER_AUTO, GM_MODEL_AUTO, GM_UV_SOLVE_AUTO,
                                  GM_SMOOTHNESS_THIN_PLATE};
 
 static void check_variant(int64_t size, size_t points, size_t k, gm_geodesic_method method,
@@ -98,6 +98,7 @@ static void test_estimate_bounds_every_solver_and_model(void)
         {GM_SOLVER_MULTIGRID, GM_MODEL_AUTO, GM_UV_SOLVE_ARAP, GM_SMOOTHNESS_THIN_PLATE},
         {GM_SOLVER_MULTIGRID, GM_MODEL_AUTO, GM_UV_SOLVE_ARAP, GM_SMOOTHNESS_PAPER},
         {GM_SOLVER_AUTO, GM_MODEL_GEODESIC, GM_UV_SOLVE_ARAP, GM_SMOOTHNESS_THIN_PLATE},
+        {GM_SOLVER_AUTO, GM_MODEL_GEODESIC, GM_UV_SOLVE_ASAP, GM_SMOOTHNESS_THIN_PLATE},
         {GM_SOLVER_AUTO, GM_MODEL_GEODESIC, GM_UV_SOLVE_NONE, GM_SMOOTHNESS_THIN_PLATE},
         {GM_SOLVER_AUTO, GM_MODEL_ISOMETRIC, GM_UV_SOLVE_ARAP, GM_SMOOTHNESS_THIN_PLATE},
         {GM_SOLVER_AUTO, GM_MODEL_CAMERA, GM_UV_SOLVE_ARAP, GM_SMOOTHNESS_THIN_PLATE},

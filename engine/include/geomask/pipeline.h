@@ -93,8 +93,9 @@ typedef struct gm_params {
     int keep_outliers;            /* [0] 0: drop outlier constraints (see gm_outlier);
                                      1: keep them and only report them */
     gm_model model;               /* [auto] how texture coordinates are found (model.h) */
-    gm_uv_solve_mode uv_solve;    /* [arap] the robust uv solve over the matches (uv.h);
-                                     none: uv straight from the matches (the paper's) */
+    gm_uv_solve_mode uv_solve;    /* [auto] the robust uv solve over the matches (uv.h):
+                                     arap, asap, or auto (by model); none: uv straight
+                                     from the matches (the paper's) */
     int weld;                     /* [0] 1: run on the mesh with vertices at one position
                                      merged (gm_mesh_weld); results are given for every
                                      vertex as read (copies share their vertex's uv) */
@@ -240,6 +241,8 @@ typedef struct gm_result_info {
     size_t n_hidden;            /* user constraints hidden from the fitted camera */
     const size_t *hidden;       /* their indices in the user's list */
     gm_uv_solve_stats uv_solve; /* the robust uv solve (iterations 0 when it did not run) */
+    gm_uv_solve_mode uv_energy; /* the energy that ran (arap, asap), or none: the uv are the
+                                   matches (uv_solve none, or the camera model) */
     double uv_shift_median, uv_shift_p95, uv_shift_max; /* px: final uv against the matches */
     size_t n_outliers;
     const gm_outlier *outliers;

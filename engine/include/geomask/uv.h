@@ -19,11 +19,19 @@ extern "C" {
 
 typedef enum gm_uv_fill { GM_UV_FILL_HARMONIC = 0, GM_UV_FILL_NONE = 1 } gm_uv_fill;
 
-/* Whether the final uv follow the matches through the robust uv solve (gm_uv_solve) or are
- * the matches themselves (the paper's step 6). */
-typedef enum gm_uv_solve_mode { GM_UV_SOLVE_ARAP = 0, GM_UV_SOLVE_NONE = 1 } gm_uv_solve_mode;
+/* Whether the final uv follow the matches through the robust uv solve (gm_uv_solve), and
+ * with which energy, or are the matches themselves (the paper's step 6). AUTO is resolved
+ * per model by the pipeline (SPEC 2.6): ARAP with the isometric model, whose image carries
+ * the mesh's own metric, ASAP with the geodesic one, where the image's proportions differ
+ * from the mesh's and a similarity energy spreads the difference as scale, not stretch. */
+typedef enum gm_uv_solve_mode {
+    GM_UV_SOLVE_ARAP = 0,
+    GM_UV_SOLVE_NONE = 1,
+    GM_UV_SOLVE_ASAP = 2,
+    GM_UV_SOLVE_AUTO = 3,
+} gm_uv_solve_mode;
 
-/* "arap" / "none"; parse returns 0 on success, -1 for an unknown name. */
+/* "arap" / "none" / "asap" / "auto"; parse returns 0 on success, -1 for an unknown name. */
 const char *gm_uv_solve_name(gm_uv_solve_mode m);
 int gm_uv_solve_parse(const char *name, gm_uv_solve_mode *out);
 
@@ -59,24 +67,32 @@ gm_status gm_uv_holes(const gm_mesh *mesh, const uint8_t *has_data, double max_f
 /*
  * The robust uv solve (uv_solve.c): texture coordinates in pixels that follow soft
  * targets without their cracks, by an as-rigid-as-possible energy (scale `scale` pixels
- * per mesh unit) plus λ·Σ w_i‖u_i − m_i‖², with pins held. Solved over the triangles
+ * per mesh unit) or an as-similar-as-possible one (each triangle its own scale, within
+ * `scale_range` of it) plus λ·Σ w_i‖u_i − m_i‖², with pins held. Solved over the triangles
  * whose three corners are in `region`; vertices of region parts without any target or
  * pin are left out.
  */
 typedef struct gm_uv_solve_params {
-    double data_weight; /* λ, relative to the rigid energy's median diagonal [0.002] */
+    double data_weight; /* λ, relative to the rigid energy's median diagonal
+                           [arap 0.002, asap 0.0001] */
+    double scale_range; /* 1: as rigid as possible, every triangle at `scale`; > 1: as
+                           similar as possible, each triangle at the scale of the similarity
+                           nearest its map, clamped to [scale / range, scale · range]
+                           [arap 1, asap 2] */
     int iterations;     /* local/global iterations at most [30] */
     double scale;       /* pixels per mesh unit; 0 = implied by the targets */
     double tolerance;   /* stop when no vertex moved more than this (px) [1e-3] */
 } gm_uv_solve_params;
 
-void gm_uv_solve_params_init(gm_uv_solve_params *p);
+/* The defaults of `mode`, GM_UV_SOLVE_ARAP or GM_UV_SOLVE_ASAP (any other: ARAP's). */
+void gm_uv_solve_params_init(gm_uv_solve_params *p, gm_uv_solve_mode mode);
 
 typedef struct gm_uv_solve_stats {
     int iterations;
-    double last_move; /* px, the last iteration's largest move */
-    double scale;     /* the scale used */
-    int mirrored;     /* the targets mirror the mesh (solved with y negated) */
+    double last_move;                /* px, the last iteration's largest move */
+    double scale;                    /* the scale used */
+    double data_weight, scale_range; /* the parameters it ran with */
+    int mirrored;                    /* the targets mirror the mesh (solved with y negated) */
     size_t vertices, triangles;
     double seconds;
 } gm_uv_solve_stats;

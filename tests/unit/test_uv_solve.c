@@ -1,0 +1,189 @@
+/*
+ * The robust uv solve's two energies (engine/uv/uv_solve.c) on a flat square sheet, with
+ * known answers:
+ *   - a rigid map (rotation, one scale, translation) as targets: both energies reproduce it
+ *     to rounding (it is rigid and similar, and every target agrees);
+ *   - a conformal map that is not rigid, f(z) = e^z on [0, 1]² (its scale runs over e, 1 to
+ *     2.72 about the median): as similar as possible follows it to within the sheet's
+ *     discretisation, as rigid as possible cannot (one scale everywhere) — the test fails if
+ *     ASAP's own per-triangle scale is lost;
+ *   - e^{2z} (scale over e², 7.4), two pins: range 2 holds the triangles' scales to ×4.9
+ *     (the local targets span ×4 about s; the global step with the pins and the data gives
+ *     a little more), where an unclamped run (range 100) follows the map's ×6.8 and lands
+ *     5× nearer it;
+ *   - the parameter defaults and the names of the modes.
+ */
+#include <geomask/uv.h>
+
+#include "harness.h"
+
+#define N 21 /* vertices per side */
+
+static gm_mesh *sheet(void)
+{
+    double pos[3 * N * N];
+    uint32_t tri[6 * (N - 1) * (N - 1)], off[2 * (N - 1) * (N - 1) + 1];
+    for (int j = 0; j < N; j++)
+        for (int i = 0; i < N; i++) {
+            double *p = pos + 3 * (j * N + i);
+            p[0] = (double)i / (N - 1), p[1] = (double)j / (N - 1), p[2] = 0;
+        }
+    size_t t = 0;
+    for (int j = 0; j + 1 < N; j++)
+        for (int i = 0; i + 1 < N; i++) {
+            uint32_t a = (uint32_t)(j * N + i), b = a + 1, c = a + N, d = c + 1;
+            uint32_t q[6] = {a, b, d, a, d, c}; /* counter-clockwise seen from +z */
+            memcpy(tri + 3 * t, q, sizeof q);
+            t += 2;
+        }
+    for (size_t f = 0; f <= t; f++)
+        off[f] = (uint32_t)(3 * f);
+    gm_mesh *m = NULL;
+    gm_error e;
+    CHECK_OK(gm_mesh_create(pos, N * N, off, tri, t, &m, &e), &e);
+    return m;
+}
+
+typedef void (*map_fn)(double x, double y, double *u, double *v);
+
+static void rigid(double x, double y, double *u, double *v)
+{
+    double c = cos(0.4), s = sin(0.4);
+    *u = 30 + 150 * (c * x - s * y), *v = 40 + 150 * (s * x + c * y);
+}
+
+static void exp_z(double x, double y, double *u, double *v)
+{
+    *u = 20 + 100 * exp(x) * cos(y), *v = 10 + 100 * exp(x) * sin(y);
+}
+
+static void exp_2z(double x, double y, double *u, double *v)
+{
+    *u = 20 + 60 * exp(2 * x) * cos(2 * y), *v = 10 + 60 * exp(2 * x) * sin(2 * y);
+}
+
+typedef struct outcome {
+    double mean, max;  /* px from the map */
+    double smin, smax; /* the triangles' similarity scales, px per unit */
+    gm_uv_solve_stats st;
+} outcome;
+
+/* Targets from f at every vertex; pinned: the centre and, npins 5, the four corners, npins
+ * 2, the corner at the origin. */
+static outcome solve(const gm_mesh *m, map_fn f, gm_uv_solve_mode mode, double range, int npins)
+{
+    size_t nv = N * N;
+    double target[2 * N * N], weight[N * N], out[2 * N * N], pin_px[10];
+    uint8_t region[N * N];
+    int64_t pins[5] = {(N * N) / 2, 0, N - 1, N * (N - 1), N * N - 1};
+    const double *pos = gm_mesh_positions(m);
+    for (size_t v = 0; v < nv; v++) {
+        f(pos[3 * v], pos[3 * v + 1], &target[2 * v], &target[2 * v + 1]);
+        weight[v] = 1, region[v] = 1;
+    }
+    for (int c = 0; c < npins; c++)
+        pin_px[2 * c] = target[2 * pins[c]], pin_px[2 * c + 1] = target[2 * pins[c] + 1];
+    gm_uv_solve_params p;
+    gm_uv_solve_params_init(&p, mode);
+    if (range > 0)
+        p.scale_range = range;
+    outcome o = {0, 0, INFINITY, 0, {0}};
+    gm_error e;
+    CHECK_OK(
+        gm_uv_solve(m, target, weight, region, pins, pin_px, (size_t)npins, &p, out, &o.st, &e),
+        &e);
+    for (size_t v = 0; v < nv; v++) {
+        double d = hypot(out[2 * v] - target[2 * v], out[2 * v + 1] - target[2 * v + 1]);
+        o.mean += d / (double)nv, o.max = fmax(o.max, d);
+    }
+    const uint32_t *t = gm_mesh_triangles(m);
+    for (size_t i = 0; i < gm_mesh_triangle_count(m); i++) {
+        const uint32_t *c = t + 3 * i;
+        /* the flat triangle's Jacobian in (x, y): u = J · (p − p0) */
+        double x1 = pos[3 * c[1]] - pos[3 * c[0]], y1 = pos[3 * c[1] + 1] - pos[3 * c[0] + 1];
+        double x2 = pos[3 * c[2]] - pos[3 * c[0]], y2 = pos[3 * c[2] + 1] - pos[3 * c[0] + 1];
+        double u1 = out[2 * c[1]] - out[2 * c[0]], v1 = out[2 * c[1] + 1] - out[2 * c[0] + 1];
+        double u2 = out[2 * c[2]] - out[2 * c[0]], v2 = out[2 * c[2] + 1] - out[2 * c[0] + 1];
+        double det = x1 * y2 - x2 * y1;
+        double j0 = (u1 * y2 - u2 * y1) / det, j1 = (u2 * x1 - u1 * x2) / det;
+        double j2 = (v1 * y2 - v2 * y1) / det, j3 = (v2 * x1 - v1 * x2) / det;
+        double s = hypot(0.5 * (j0 + j3), 0.5 * (j2 - j1)); /* the nearest similarity's */
+        o.smin = fmin(o.smin, s), o.smax = fmax(o.smax, s);
+    }
+    return o;
+}
+
+static void test_rigid_map_both_energies(void)
+{
+    gm_mesh *m = sheet();
+    if (!m)
+        return;
+    outcome a = solve(m, rigid, GM_UV_SOLVE_ARAP, 0, 5),
+            s = solve(m, rigid, GM_UV_SOLVE_ASAP, 0, 5);
+    fprintf(stderr, "rigid targets: arap max %.2e px, asap max %.2e px\n", a.max, s.max);
+    CHECK_MSG(a.max < 1e-6, "arap %.3g px from a rigid map", a.max);
+    CHECK_MSG(s.max < 1e-6, "asap %.3g px from a rigid map", s.max);
+    CHECK_NEAR(a.st.scale, 150, 1e-6);
+    CHECK_EQ_INT(a.st.mirrored, 0);
+    CHECK_NEAR(a.st.scale_range, 1, 0);
+    CHECK_NEAR(s.st.scale_range, 2, 0);
+    gm_mesh_free(m);
+}
+
+static void test_conformal_map_needs_similarity(void)
+{
+    gm_mesh *m = sheet();
+    if (!m)
+        return;
+    outcome a = solve(m, exp_z, GM_UV_SOLVE_ARAP, 0, 5),
+            s = solve(m, exp_z, GM_UV_SOLVE_ASAP, 0, 5);
+    fprintf(stderr,
+            "e^z targets: arap mean %.3f max %.3f px (scales %.0f..%.0f), asap mean %.3f max "
+            "%.3f px (scales %.0f..%.0f); global scale %.1f\n",
+            a.mean, a.max, a.smin, a.smax, s.mean, s.max, s.smin, s.smax, s.st.scale);
+    CHECK_MSG(s.max < 1.0, "asap %.3f px from e^z", s.max);
+    CHECK_MSG(a.mean > 5 * s.mean && a.mean > 1.0, "arap %.3f px, asap %.3f px", a.mean, s.mean);
+    /* e^z's scale runs from 100 to 272 px per unit: ASAP's triangles span it */
+    CHECK(s.smin < 110 && s.smax > 250);
+    gm_mesh_free(m);
+}
+
+static void test_scale_range_clamps(void)
+{
+    gm_mesh *m = sheet();
+    if (!m)
+        return;
+    outcome c = solve(m, exp_2z, GM_UV_SOLVE_ASAP, 0, 2),
+            u = solve(m, exp_2z, GM_UV_SOLVE_ASAP, 100, 2);
+    fprintf(stderr,
+            "e^2z targets: range 2 scales %.0f..%.0f (x%.2f, global %.1f), mean %.2f px; range "
+            "100 scales %.0f..%.0f (x%.2f), mean %.3f px\n",
+            c.smin, c.smax, c.smax / c.smin, c.st.scale, c.mean, u.smin, u.smax, u.smax / u.smin,
+            u.mean);
+    CHECK_MSG(c.smax / c.smin < 5.5, "range 2: scales over x%.2f", c.smax / c.smin);
+    CHECK_MSG(u.smax / u.smin > 6.5, "range 100: scales over x%.2f", u.smax / u.smin);
+    CHECK(3 * u.mean < c.mean);
+    gm_mesh_free(m);
+}
+
+static void test_defaults_and_names(void)
+{
+    gm_uv_solve_params a, s;
+    gm_uv_solve_params_init(&a, GM_UV_SOLVE_ARAP);
+    gm_uv_solve_params_init(&s, GM_UV_SOLVE_ASAP);
+    CHECK_NEAR(a.data_weight, 0.002, 0);
+    CHECK_NEAR(a.scale_range, 1, 0);
+    CHECK_NEAR(s.data_weight, 1e-4, 0);
+    CHECK_NEAR(s.scale_range, 2, 0);
+    const char *names[] = {"arap", "none", "asap", "auto"};
+    for (int i = 0; i < 4; i++) {
+        gm_uv_solve_mode mo;
+        CHECK_STR_EQ(gm_uv_solve_name((gm_uv_solve_mode)i), names[i]);
+        CHECK(gm_uv_solve_parse(names[i], &mo) == 0 && mo == (gm_uv_solve_mode)i);
+    }
+    gm_uv_solve_mode mo = GM_UV_SOLVE_NONE;
+    CHECK(gm_uv_solve_parse("lscm", &mo) == -1 && mo == GM_UV_SOLVE_NONE);
+}
+
+GMT_MAIN(GMT_CASE(test_rigid_map_both_energies), GMT_CASE(test_conformal_map_needs_similarity),
+         GMT_CASE(test_scale_range_clamps), GMT_CASE(test_defaults_and_names))
