@@ -11,11 +11,17 @@
  *     (the local targets span ×4 about s; the global step with the pins and the data gives
  *     a little more), where an unclamped run (range 100) follows the map's ×6.8 and lands
  *     5× nearer it;
+ *   - the comment's claim, as a known answer: unclamped and without data terms, the
+ *     converged similarity energy is pinned LSCM's conformal energy, so its uv are the
+ *     yardstick's (tests/support/lscm.c, no shared code) — and the same for a mirrored map,
+ *     solved with y negated;
+ *   - a mirrored map (pixel y down) is followed exactly as well as the map itself;
  *   - the parameter defaults and the names of the modes.
  */
 #include <geomask/uv.h>
 
 #include "harness.h"
+#include "lscm.h"
 
 #define N 21 /* vertices per side */
 
@@ -55,6 +61,12 @@ static void rigid(double x, double y, double *u, double *v)
 static void exp_z(double x, double y, double *u, double *v)
 {
     *u = 20 + 100 * exp(x) * cos(y), *v = 10 + 100 * exp(x) * sin(y);
+}
+
+/* e^z seen with pixel y down: the targets mirror the mesh */
+static void exp_z_mirrored(double x, double y, double *u, double *v)
+{
+    *u = 20 + 100 * exp(x) * cos(y), *v = 500 - 100 * exp(x) * sin(y);
 }
 
 static void exp_2z(double x, double y, double *u, double *v)
@@ -166,6 +178,66 @@ static void test_scale_range_clamps(void)
     gm_mesh_free(m);
 }
 
+static void test_unclamped_is_pinned_lscm(void)
+{
+    gm_mesh *m = sheet();
+    if (!m)
+        return;
+    static double target[2 * N * N], weight[N * N], out[2 * N * N], lscm[2 * N * N];
+    static uint8_t region[N * N];
+    int64_t pins[5] = {(N * N) / 2, 0, N - 1, N * (N - 1), N * N - 1};
+    double pin_px[10];
+    gm_constraint pc[5];
+    const double *pos = gm_mesh_positions(m);
+    map_fn fs[2] = {exp_z, exp_z_mirrored};
+    for (int f = 0; f < 2; f++) {
+        for (size_t v = 0; v < N * N; v++) {
+            fs[f](pos[3 * v], pos[3 * v + 1], &target[2 * v], &target[2 * v + 1]);
+            weight[v] = 0, region[v] = 1; /* no data: the pins alone, as LSCM's */
+        }
+        for (int c = 0; c < 5; c++) {
+            pin_px[2 * c] = target[2 * pins[c]], pin_px[2 * c + 1] = target[2 * pins[c] + 1];
+            pc[c].vertex = pins[c], pc[c].x = pin_px[2 * c], pc[c].y = pin_px[2 * c + 1];
+        }
+        gm_uv_solve_params p;
+        gm_uv_solve_params_init(&p, GM_UV_SOLVE_ASAP);
+        p.scale_range = 1e9, p.iterations = 5000, p.tolerance = 1e-9; /* converged */
+        gm_uv_solve_stats st;
+        gmt_lscm_info li;
+        gm_error e;
+        CHECK_OK(gm_uv_solve(m, target, weight, region, pins, pin_px, 5, &p, out, &st, &e), &e);
+        CHECK_OK(gmt_lscm(m, NULL, pc, 5, GMT_LSCM_AUTO, lscm, &li, &e), &e);
+        double d = 0;
+        for (size_t v = 0; v < N * N; v++)
+            d = fmax(d, hypot(out[2 * v] - lscm[2 * v], out[2 * v + 1] - lscm[2 * v + 1]));
+        fprintf(stderr,
+                "%s: unclamped asap (%d iterations, mirrored %d) vs pinned LSCM (parity %d): "
+                "max %.2e px\n",
+                f ? "e^z mirrored" : "e^z", st.iterations, st.mirrored, li.parity, d);
+        CHECK_EQ_INT(st.mirrored, f);
+        CHECK_EQ_INT(li.parity, f ? -1 : 1);
+        CHECK(st.iterations < p.iterations);
+        CHECK_MSG(d < 1e-5, "unclamped asap %.3g px from pinned LSCM", d);
+    }
+    gm_mesh_free(m);
+}
+
+static void test_mirrored_map_as_well_as_direct(void)
+{
+    gm_mesh *m = sheet();
+    if (!m)
+        return;
+    outcome d = solve(m, exp_z, GM_UV_SOLVE_ASAP, 0, 5),
+            r = solve(m, exp_z_mirrored, GM_UV_SOLVE_ASAP, 0, 5);
+    fprintf(stderr, "e^z asap mean %.4f max %.4f px; mirrored mean %.4f max %.4f px\n", d.mean,
+            d.max, r.mean, r.max);
+    CHECK_EQ_INT(r.st.mirrored, 1);
+    CHECK_NEAR(r.st.scale, d.st.scale, 1e-9);
+    CHECK_NEAR(r.mean, d.mean, 1e-6);
+    CHECK_NEAR(r.max, d.max, 1e-6);
+    gm_mesh_free(m);
+}
+
 static void test_defaults_and_names(void)
 {
     gm_uv_solve_params a, s;
@@ -186,4 +258,5 @@ static void test_defaults_and_names(void)
 }
 
 GMT_MAIN(GMT_CASE(test_rigid_map_both_energies), GMT_CASE(test_conformal_map_needs_similarity),
-         GMT_CASE(test_scale_range_clamps), GMT_CASE(test_defaults_and_names))
+         GMT_CASE(test_scale_range_clamps), GMT_CASE(test_unclamped_is_pinned_lscm),
+         GMT_CASE(test_mirrored_map_as_well_as_direct), GMT_CASE(test_defaults_and_names))
