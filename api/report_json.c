@@ -108,14 +108,16 @@ static json_t *model_json(const gm_job *job, const gm_result_info *in)
 static json_t *uv_solve_json(const gm_result_info *in)
 {
     const gm_uv_solve_stats *u = &in->uv_solve;
+    int ran = in->uv_energy != GM_UV_SOLVE_NONE; /* else the parameters are not the run's */
     return json_pack(
-        "{s:s, s:o, s:o, s:i, s:o, s:o, s:b, s:I, s:o, s:o, s:o, s:o}", "used",
-        gm_uv_solve_name(in->uv_energy), "data_weight", api_json_number(u->data_weight),
-        "scale_range", api_json_number(u->scale_range), "iterations", u->iterations, "last_move_px",
-        api_json_number(u->last_move), "scale_px_per_unit", api_json_number(u->scale), "mirrored",
-        u->mirrored, "vertices", (json_int_t)u->vertices, "seconds", api_json_number(u->seconds),
-        "shift_median_px", api_json_number(in->uv_shift_median), "shift_p95_px",
-        api_json_number(in->uv_shift_p95), "shift_max_px", api_json_number(in->uv_shift_max));
+        "{s:s, s:o, s:o, s:b, s:i, s:o, s:o, s:b, s:I, s:o, s:o, s:o, s:o}", "used",
+        gm_uv_solve_name(in->uv_energy), "data_weight", api_json_number(ran ? u->data_weight : NAN),
+        "scale_range", api_json_number(ran ? u->scale_range : NAN), "converged", u->converged,
+        "iterations", u->iterations, "last_move_px", api_json_number(u->last_move),
+        "scale_px_per_unit", api_json_number(u->scale), "mirrored", u->mirrored, "vertices",
+        (json_int_t)u->vertices, "seconds", api_json_number(u->seconds), "shift_median_px",
+        api_json_number(in->uv_shift_median), "shift_p95_px", api_json_number(in->uv_shift_p95),
+        "shift_max_px", api_json_number(in->uv_shift_max));
 }
 
 json_t *api_report_json(const gm_job *job, const gm_result *r)

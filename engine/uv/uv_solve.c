@@ -15,23 +15,29 @@
  * on Igea: the quadratic harmonic smoothing left 0.12–0.52 % cracks; this one 0.03 %).
  * c, the median diagonal of the rigid part, makes λ independent of mesh size and units.
  * λ = 0.002: on the astronaut landmarks on Igea 0.01 left 0.03 % cracks and p95 conformal
- * 2.76, 0.003 0.022 % and 2.37, 0.002 0.017 % and 2.22 (flips 0.02–0.03 % throughout); on
+ * 2.76, 0.003 0.022 % and 2.37, 0.002 0.018 % and 2.22 (flips 0.02–0.03 % throughout); on
  * the wave truth case at 512² (k = 12) 0.01 gave 0.32 px mean, 0.002 0.26, 0.001 0.23.
  *
  * As similar as possible (scale_range > 1): s·R_T becomes s_T·R_T, the similarity nearest
- * J_T (the minimum over s_T of the energy is then LSCM's conformal energy), with s_T clamped
+ * J_T (unclamped, the minimum over s_T and R_T is LSCM's conformal energy), with s_T clamped
  * to [s / range, s · range]. It is the geodesic model's energy: there the image is another
  * object's (a face photo pressed on a bust) and its proportions differ from the mesh's; a
- * rigid map spreads the difference as stretch (squeezed eyes), a similar one as scale. On
- * the astronaut landmarks: conformal p95 2.22 (rigid, λ 0.002) → 1.44 at range 2 and λ 1e-4,
- * cracks 0.018 % → 0, flipped 0.027 % → 0.067 %; exact pinned LSCM over the same triangles,
- * the conformal optimum, has 1.25. Unclamped, the scale wanders: 0.24–0.33 % cracks (an edge's
- * stretch over 4× the median) at λ 1e-4–0.002; range 1.5 measured 1.50 and 0 cracks, range 3 (λ
- * 1e-6) 1.38 and 0. λ at range 2: 0.002 2.03 (cracks 0.029 %), 0.0005 1.63 (0.011 %), 0.0001 1.44
- * (0), 1e-6 1.45 (0, flipped 0.088 %): the smaller, the more the map leans on the pins alone. The
- * cost is the geodesic sphere, whose approximate truth is a geodesic polar map (not conformal: 1.57
- * at its rim): 1.53 px mean (rigid) → 4.38 (tests/accuracy/test_truth.c). A map that mirrors the
- * mesh (pixel y runs down) is solved with y negated, so that R_T stays a rotation.
+ * rigid map spreads the difference as stretch (squeezed eyes), a similar one as scale.
+ * On the astronaut landmarks: conformal p95 2.22 (rigid, λ 0.002) → 1.44 at range 2 and
+ * λ 1e-4, cracks 0.018 % → 0, flipped 0.027 % → 0.067 %; pinned LSCM over the same
+ * triangles (their least conformal energy) has 1.25. Unclamped, the scale wanders: 0.24–0.33 %
+ * cracks (an edge's stretch over 4× the median) at λ 1e-4–0.002; range 1.5 measured 1.50
+ * and 0 cracks, range 3 (λ 1e-6) 1.38 and 0. λ at range 2: 0.002 2.03 (cracks 0.029 %),
+ * 0.0005 1.63 (0.011 %), 0.0001 1.44 (0), 1e-6 1.45 (0, flipped 0.088 %).
+ * With λ this small the map leans on the pins: its uv are 6.3 px (median) from the matches
+ * where the rigid map's are 1.9, and 0.75 % of the matched vertices land outside the image
+ * (they get no uv: coverage 0.731 → 0.725). It converges slowly (a low-frequency drift): at
+ * the 30 iterations' cap the last move is 0.18 px, and converged (422 iterations) the
+ * figures are the same to 0.001. The cost is the geodesic sphere, whose approximate truth
+ * is a geodesic polar map (not conformal: 1.57 at its rim): 1.53 px mean (rigid) → 4.38,
+ * 4.17 converged (tests/accuracy/test_truth.c).
+ * A map that mirrors the mesh (pixel y runs down) is solved with y negated, so that R_T
+ * stays a rotation.
  */
 #include <math.h>
 #include <string.h>
@@ -361,8 +367,10 @@ gm_status gm_uv_solve(const gm_mesh *mesh, const double *target, const double *w
             goto done;
         stats->iterations = it + 1;
         stats->last_move = moved;
-        if (moved < p->tolerance)
+        if (moved < p->tolerance) {
+            stats->converged = 1;
             break;
+        }
     }
     for (size_t v = 0; v < s.nv; v++) {
         if (!s.used[v]) {

@@ -183,7 +183,9 @@ static void test_paper_wave_256(void)
  * angles instead, measured 4.38 px mean, p95 7.42; as rigid as possible stays nearer the
  * matches, 1.53 / 3.70 (the matches themselves 3.46 / 7.72). SPEC 2.6 says why the default
  * is the conformal one (a different image pressed on: the astronaut on Igea, conformal p95
- * 2.22 -> 1.44); both keep their regression bounds here. */
+ * 2.22 -> 1.44); both keep their regression bounds here. Coverage: 0.580 against the rigid
+ * map's 0.609 — the similar map, leaning on the pins, puts more rim vertices outside the
+ * image, and those get no uv. */
 static void test_sphere_256(void)
 {
     gmt_synth_params p = {GMT_SPHERE, 256, 0, 12, 0, 8, 0, 0};

@@ -12,7 +12,7 @@
  *     foreshortened where the surface turns away, and that is the truth, not a defect;
  *   - the astronaut landmarks (a different person's face: no camera fits) take the geodesic
  *     model and its as-similar-as-possible uv; their conformal distortion is bounded against
- *     the conformal optimum over the same triangles (pinned LSCM over exactly them) and
+ *     pinned LSCM over the same triangles (their least conformal energy) and
  *     against LSCM-front's (issue 8 asks for no worse than LSCM-front, which covers less:
  *     see the check); the misplaced landmark (vertex 26064, on the back of the head) is
  *     dropped and named, and the features land on Igea's.
@@ -196,13 +196,15 @@ static int projection_truth(const loaded *l, const double *px, const uint8_t *tr
     return 0;
 }
 
-/* The conformal optimum over the triangles a map covers: pinned LSCM over the same triangles
- * (those of edge-connected parts with two pins or more; LSCM cannot place the others), its
- * conformal figures there. NaN when it cannot be solved. */
+/* Pinned LSCM over the triangles a map covers (those of edge-connected parts with two pins
+ * or more: LSCM cannot place the others), the least conformal energy there: its conformal
+ * figures, and in *ours those of the map px over exactly the same triangles. NaN when it
+ * cannot be solved. */
 static gmt_uv_stats lscm_over(const gm_mesh *mesh, const uint8_t *tri, const gm_constraint *pins,
-                              size_t np)
+                              size_t np, const double *px, gmt_uv_stats *ours)
 {
     gmt_uv_stats out = {0, NAN, NAN, NAN, NAN};
+    *ours = out;
     size_t nv = gm_mesh_vertex_count(mesh), nt = gm_mesh_triangle_count(mesh);
     uint32_t *comp = malloc((nt ? nt : 1) * sizeof *comp);
     uint8_t *pinned = calloc(nv ? nv : 1, 1), *mask = malloc(nt ? nt : 1);
@@ -216,8 +218,10 @@ static gmt_uv_stats lscm_over(const gm_mesh *mesh, const uint8_t *tri, const gm_
         if (gmt_component_pins(mesh, comp, nc, pinned, npin) == 0) {
             for (size_t t = 0; t < nt; t++)
                 mask[t] = tri[t] && npin[comp[t]] >= 2;
-            if (gmt_lscm(mesh, mask, pins, np, GMT_LSCM_AUTO, uv, NULL, &e) == GM_OK)
+            if (gmt_lscm(mesh, mask, pins, np, GMT_LSCM_AUTO, uv, NULL, &e) == GM_OK) {
                 out = gmt_uv_stats_of(mesh, mask, uv);
+                *ours = gmt_uv_stats_of(mesh, mask, px);
+            }
         }
     }
     free(comp), free(pinned), free(mask), free(uv), free(npin);
@@ -307,20 +311,19 @@ static void test_every_shared_constraint_file_runs(void)
             } else {
                 /* issue 8 asks for no worse than LSCM-front (1.21 over its camera-facing
                  * patch). The map here covers more (the matched region, 73 % of the
-                 * vertices), and over those triangles the conformal optimum itself — pinned
-                 * LSCM over exactly them — has 1.25, 1.31 on the triangles both cover: no map
-                 * of this region reaches 1.21. Measured (as similar as possible, the
-                 * geodesic model's default): 1.44 over the region (as rigid as possible had
-                 * 2.22), 1.51 on the shared triangles (1.91). Bounded near the optimum and
-                 * near LSCM-front, so that a regression shows. */
-                gmt_uv_stats opt = lscm_over(l.mesh, tri, pins, np);
+                 * vertices), and pinned LSCM over exactly those triangles — their least
+                 * conformal energy — has 1.25 there (1.31 on the triangles both cover).
+                 * Measured (as similar as possible, the geodesic model's default): 1.44 over
+                 * the same triangles (as rigid as possible: 2.22), 1.51 on the shared ones
+                 * (1.91). Bounded near pinned LSCM and near LSCM-front, so that a regression
+                 * shows. */
+                gmt_uv_stats same, opt = lscm_over(l.mesh, tri, pins, np, px, &same);
                 fprintf(stderr,
-                        "    the conformal optimum over our triangles (pinned LSCM, %zu): p95 "
-                        "%.3f; ours %.3f\n",
-                        opt.triangles, opt.conformal_p95, mm->conformal_p95);
-                CHECK_MSG(mm->conformal_p95 <= 1.2 * opt.conformal_p95,
-                          "conformal p95 %.3f, the optimum over the same triangles %.3f",
-                          mm->conformal_p95, opt.conformal_p95);
+                        "    pinned LSCM over our triangles (%zu): p95 %.3f; ours there %.3f\n",
+                        opt.triangles, opt.conformal_p95, same.conformal_p95);
+                CHECK_MSG(same.conformal_p95 <= 1.2 * opt.conformal_p95,
+                          "conformal p95 %.3f, pinned LSCM over the same triangles %.3f",
+                          same.conformal_p95, opt.conformal_p95);
                 CHECK_MSG(mm->conformal_p95 <= 1.3 * ls.conformal_p95,
                           "conformal p95 %.3f, LSCM-front %.3f", mm->conformal_p95,
                           ls.conformal_p95);

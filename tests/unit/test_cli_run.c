@@ -650,9 +650,59 @@ static void test_relief_option(void)
     gm_mesh_free(rel);
 }
 
+/* --uv-solve and report.json uv_solve (SPEC 2.6): auto runs no solve with the camera model
+ * the example takes, the similarity energy with the geodesic one; arap forced runs the rigid
+ * one (and converges on this small mesh); none reports no parameters; a wrong name is a
+ * usage error listing the four. */
+static void test_uv_solve_option(void)
+{
+    static const struct {
+        const char *opts, *model, *used;
+        double data_weight, scale_range;
+        int converged; /* -1: either (asap's budget may or may not run out) */
+    } cases[] = {
+        {"", "camera", "none", NAN, NAN, 0},
+        {"--model geodesic", "geodesic", "asap", 1e-4, 2, -1},
+        {"--model geodesic --uv-solve arap", "geodesic", "arap", 0.002, 1, 1},
+        {"--model geodesic --uv-solve none", "geodesic", "none", NAN, NAN, 0},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        char opts[200], path[1200];
+        snprintf(opts, sizeof opts, "--outputs report.json %s", cases[i].opts);
+        run_result r;
+        run_example(&r, "run", "uvs", opts);
+        CHECK_MSG(r.exit_code == 0, "%s: exit %d: %s", cases[i].opts, r.exit_code, r.err);
+        snprintf(path, sizeof path, "%s/report.json", tmp("uvs"));
+        json_t *rep = json_load_file(path, 0, NULL), *u = json_object_get(rep, "uv_solve");
+        CHECK_STR_EQ(json_string_value(json_object_get(json_object_get(rep, "model"), "used")),
+                     cases[i].model);
+        CHECK_STR_EQ(json_string_value(json_object_get(u, "used")), cases[i].used);
+        const char *num[2] = {"data_weight", "scale_range"};
+        double want[2] = {cases[i].data_weight, cases[i].scale_range};
+        for (int q = 0; q < 2; q++) {
+            json_t *v = json_object_get(u, num[q]);
+            if (isnan(want[q]))
+                CHECK_MSG(json_is_null(v), "%s: %s not null", cases[i].opts, num[q]);
+            else
+                CHECK_MSG(json_is_number(v) && json_number_value(v) == want[q], "%s: %s %g",
+                          cases[i].opts, num[q], json_number_value(v));
+        }
+        json_t *cv = json_object_get(u, "converged");
+        CHECK(json_is_boolean(cv));
+        if (cases[i].converged >= 0)
+            CHECK_MSG(json_is_true(cv) == cases[i].converged, "%s: converged", cases[i].opts);
+        json_decref(rep);
+    }
+    run_result r;
+    run_example(&r, "run", "uvs-bad", "--uv-solve lscm");
+    CHECK_EQ_INT(r.exit_code, 2);
+    CHECK_CONTAINS(r.err, "expected auto, arap, asap or none, got 'lscm'");
+}
+
 GMT_MAIN(GMT_CASE(test_example_is_clean_and_runs), GMT_CASE(test_outputs),
-         GMT_CASE(test_numbers_refused_not_clamped), GMT_CASE(test_missing_values),
-         GMT_CASE(test_geodesics_names_the_mesh), GMT_CASE(test_output_paths_checked_first),
-         GMT_CASE(test_heat_time_zero_is_automatic), GMT_CASE(test_memory_admission),
-         GMT_CASE(test_parameters_bounded), GMT_CASE(test_failed_run_writes_nothing),
-         GMT_CASE(test_weld_option), GMT_CASE(test_relief_option))
+         GMT_CASE(test_uv_solve_option), GMT_CASE(test_numbers_refused_not_clamped),
+         GMT_CASE(test_missing_values), GMT_CASE(test_geodesics_names_the_mesh),
+         GMT_CASE(test_output_paths_checked_first), GMT_CASE(test_heat_time_zero_is_automatic),
+         GMT_CASE(test_memory_admission), GMT_CASE(test_parameters_bounded),
+         GMT_CASE(test_failed_run_writes_nothing), GMT_CASE(test_weld_option),
+         GMT_CASE(test_relief_option))

@@ -112,6 +112,7 @@ static void check_same_texture(const gm_result *a, const gm_result *b, const gm_
     CHECK_EQ_INT(x->matched, y->matched);
     CHECK_EQ_INT(x->k, y->k);
     CHECK_EQ_INT(x->model, y->model);
+    CHECK_EQ_INT(x->uv_energy, y->uv_energy);
     CHECK_EQ_INT(x->n_pairs, y->n_pairs);
     CHECK_EQ_INT(x->n_warnings, y->n_warnings);
     CHECK_EQ_INT(x->metrics.triangles_measured, y->metrics.triangles_measured);
@@ -121,11 +122,15 @@ static void check_same_texture(const gm_result *a, const gm_result *b, const gm_
 }
 
 /* ω alone, then σ alone: the four stages before deform_final are taken from the kept
- * result (reported begun and done, 0 s), the rest runs, and the result is a cold run's. */
-static void omega_only(gm_solver solver, int64_t size)
+ * result (reported begun and done, 0 s), the rest runs, and the result is a cold run's.
+ * With the geodesic model the kept run also restores the uv energy that ran with the
+ * matching (the similarity one; the cylinder's own model, isometric, runs the rigid one,
+ * which is also the field's zero value and so cannot show a lost copy). */
+static void omega_only(gm_solver solver, int64_t size, gm_model model)
 {
     gmt_synth c = make_case(size, 10, 600);
     gm_job j = job_of(&c, solver);
+    j.params.model = model;
     gm_result *first = run(&j);
     j.previous = first;
     j.params.omega = 3.0;
@@ -141,6 +146,8 @@ static void omega_only(gm_solver solver, int64_t size)
             CHECK(in->seconds[s] == 0.0);
         CHECK(in->seconds[GM_STAGE_DEFORM_FINAL] > 0 && in->seconds[GM_STAGE_UV] > 0);
         CHECK_EQ_INT(in->cache_misses, 0); /* no mesh field was even looked up */
+        CHECK_EQ_INT(in->uv_energy,
+                     model == GM_MODEL_GEODESIC ? GM_UV_SOLVE_ASAP : GM_UV_SOLVE_ARAP);
         check_same_texture(kept, cold, c.mesh);
         /* the initial surface is the first run's, made on the same inputs */
         CHECK(same_doubles(gm_result_initial(kept), gm_result_initial(cold),
@@ -186,12 +193,17 @@ static void omega_only(gm_solver solver, int64_t size)
 
 static void test_omega_only_direct(void)
 {
-    omega_only(GM_SOLVER_DIRECT, 48);
+    omega_only(GM_SOLVER_DIRECT, 48, GM_MODEL_AUTO);
+}
+
+static void test_omega_only_geodesic(void)
+{
+    omega_only(GM_SOLVER_DIRECT, 48, GM_MODEL_GEODESIC);
 }
 
 static void test_omega_only_multigrid(void)
 {
-    omega_only(GM_SOLVER_MULTIGRID, 96);
+    omega_only(GM_SOLVER_MULTIGRID, 96, GM_MODEL_AUTO);
 }
 
 typedef enum change {
@@ -632,6 +644,7 @@ static void test_allocation_failures_restored(void)
 }
 
 GMT_MAIN(GMT_CASE(test_omega_only_direct), GMT_CASE(test_omega_only_multigrid),
-         GMT_CASE(test_changed_input_direct), GMT_CASE(test_changed_input_multigrid),
-         GMT_CASE(test_unrelated_previous_ignored), GMT_CASE(test_allocation_failures_restored),
-         GMT_CASE(test_texture_from_kept), GMT_CASE(test_concurrent_writer))
+         GMT_CASE(test_omega_only_geodesic), GMT_CASE(test_changed_input_direct),
+         GMT_CASE(test_changed_input_multigrid), GMT_CASE(test_unrelated_previous_ignored),
+         GMT_CASE(test_allocation_failures_restored), GMT_CASE(test_texture_from_kept),
+         GMT_CASE(test_concurrent_writer))

@@ -7,10 +7,9 @@
  *     2.72 about the median): as similar as possible follows it to within the sheet's
  *     discretisation, as rigid as possible cannot (one scale everywhere) — the test fails if
  *     ASAP's own per-triangle scale is lost;
- *   - e^{2z} (scale over e², 7.4), two pins: range 2 holds the triangles' scales to ×4.9
- *     (the local targets span ×4 about s; the global step with the pins and the data gives
- *     a little more), where an unclamped run (range 100) follows the map's ×6.8 and lands
- *     5× nearer it;
+ *   - e^{2z} (scale over e², 7.4), two pins, data weight 0.01, converged: unclamped (range
+ *     100) the solve follows the map (0.27 px mean, scales ×7.0); range 2 cannot (3.0 px,
+ *     ×5.7: the local targets span ×4 about s, the data pull a little beyond);
  *   - the comment's claim, as a known answer: unclamped and without data terms, the
  *     converged similarity energy is pinned LSCM's conformal energy, so its uv are the
  *     yardstick's (tests/support/lscm.c, no shared code) — and the same for a mirrored map,
@@ -80,9 +79,15 @@ typedef struct outcome {
     gm_uv_solve_stats st;
 } outcome;
 
+/* What a case changes from the mode's defaults (0: keep it). */
+typedef struct knobs {
+    double range, data_weight;
+    int converged; /* iterate to a 1e-7 px move instead of the production budget */
+} knobs;
+
 /* Targets from f at every vertex; pinned: the centre and, npins 5, the four corners, npins
  * 2, the corner at the origin. */
-static outcome solve(const gm_mesh *m, map_fn f, gm_uv_solve_mode mode, double range, int npins)
+static outcome solve(const gm_mesh *m, map_fn f, gm_uv_solve_mode mode, knobs kn, int npins)
 {
     size_t nv = N * N;
     double target[2 * N * N], weight[N * N], out[2 * N * N], pin_px[10];
@@ -97,8 +102,12 @@ static outcome solve(const gm_mesh *m, map_fn f, gm_uv_solve_mode mode, double r
         pin_px[2 * c] = target[2 * pins[c]], pin_px[2 * c + 1] = target[2 * pins[c] + 1];
     gm_uv_solve_params p;
     gm_uv_solve_params_init(&p, mode);
-    if (range > 0)
-        p.scale_range = range;
+    if (kn.range > 0)
+        p.scale_range = kn.range;
+    if (kn.data_weight > 0)
+        p.data_weight = kn.data_weight;
+    if (kn.converged)
+        p.iterations = 20000, p.tolerance = 1e-7;
     outcome o = {0, 0, INFINITY, 0, {0}};
     gm_error e;
     CHECK_OK(
@@ -130,8 +139,8 @@ static void test_rigid_map_both_energies(void)
     gm_mesh *m = sheet();
     if (!m)
         return;
-    outcome a = solve(m, rigid, GM_UV_SOLVE_ARAP, 0, 5),
-            s = solve(m, rigid, GM_UV_SOLVE_ASAP, 0, 5);
+    outcome a = solve(m, rigid, GM_UV_SOLVE_ARAP, (knobs){0}, 5),
+            s = solve(m, rigid, GM_UV_SOLVE_ASAP, (knobs){0}, 5);
     fprintf(stderr, "rigid targets: arap max %.2e px, asap max %.2e px\n", a.max, s.max);
     CHECK_MSG(a.max < 1e-6, "arap %.3g px from a rigid map", a.max);
     CHECK_MSG(s.max < 1e-6, "asap %.3g px from a rigid map", s.max);
@@ -147,8 +156,8 @@ static void test_conformal_map_needs_similarity(void)
     gm_mesh *m = sheet();
     if (!m)
         return;
-    outcome a = solve(m, exp_z, GM_UV_SOLVE_ARAP, 0, 5),
-            s = solve(m, exp_z, GM_UV_SOLVE_ASAP, 0, 5);
+    outcome a = solve(m, exp_z, GM_UV_SOLVE_ARAP, (knobs){0}, 5),
+            s = solve(m, exp_z, GM_UV_SOLVE_ASAP, (knobs){0}, 5);
     fprintf(stderr,
             "e^z targets: arap mean %.3f max %.3f px (scales %.0f..%.0f), asap mean %.3f max "
             "%.3f px (scales %.0f..%.0f); global scale %.1f\n",
@@ -165,16 +174,18 @@ static void test_scale_range_clamps(void)
     gm_mesh *m = sheet();
     if (!m)
         return;
-    outcome c = solve(m, exp_2z, GM_UV_SOLVE_ASAP, 0, 2),
-            u = solve(m, exp_2z, GM_UV_SOLVE_ASAP, 100, 2);
+    outcome c = solve(m, exp_2z, GM_UV_SOLVE_ASAP, (knobs){2, 0.01, 1}, 2),
+            u = solve(m, exp_2z, GM_UV_SOLVE_ASAP, (knobs){100, 0.01, 1}, 2);
     fprintf(stderr,
             "e^2z targets: range 2 scales %.0f..%.0f (x%.2f, global %.1f), mean %.2f px; range "
             "100 scales %.0f..%.0f (x%.2f), mean %.3f px\n",
             c.smin, c.smax, c.smax / c.smin, c.st.scale, c.mean, u.smin, u.smax, u.smax / u.smin,
             u.mean);
-    CHECK_MSG(c.smax / c.smin < 5.5, "range 2: scales over x%.2f", c.smax / c.smin);
-    CHECK_MSG(u.smax / u.smin > 6.5, "range 100: scales over x%.2f", u.smax / u.smin);
-    CHECK(3 * u.mean < c.mean);
+    CHECK(c.st.last_move < 1e-7 && u.st.last_move < 1e-7);
+    CHECK_MSG(u.mean < 0.5, "range 100: %.3f px from e^2z", u.mean);
+    CHECK_MSG(c.mean > 5 * u.mean, "range 2: %.3f px from e^2z, unclamped %.3f", c.mean, u.mean);
+    CHECK_MSG(c.smax / c.smin < 6.2, "range 2: scales over x%.2f", c.smax / c.smin);
+    CHECK_MSG(u.smax / u.smin > 6.8, "range 100: scales over x%.2f", u.smax / u.smin);
     gm_mesh_free(m);
 }
 
@@ -227,8 +238,8 @@ static void test_mirrored_map_as_well_as_direct(void)
     gm_mesh *m = sheet();
     if (!m)
         return;
-    outcome d = solve(m, exp_z, GM_UV_SOLVE_ASAP, 0, 5),
-            r = solve(m, exp_z_mirrored, GM_UV_SOLVE_ASAP, 0, 5);
+    outcome d = solve(m, exp_z, GM_UV_SOLVE_ASAP, (knobs){0}, 5),
+            r = solve(m, exp_z_mirrored, GM_UV_SOLVE_ASAP, (knobs){0}, 5);
     fprintf(stderr, "e^z asap mean %.4f max %.4f px; mirrored mean %.4f max %.4f px\n", d.mean,
             d.max, r.mean, r.max);
     CHECK_EQ_INT(r.st.mirrored, 1);

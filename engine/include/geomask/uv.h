@@ -90,6 +90,7 @@ void gm_uv_solve_params_init(gm_uv_solve_params *p, gm_uv_solve_mode mode);
 typedef struct gm_uv_solve_stats {
     int iterations;
     double last_move;                /* px, the last iteration's largest move */
+    int converged;                   /* last_move below the tolerance, else out of iterations */
     double scale;                    /* the scale used */
     double data_weight, scale_range; /* the parameters it ran with */
     int mirrored;                    /* the targets mirror the mesh (solved with y negated) */
