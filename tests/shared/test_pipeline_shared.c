@@ -37,30 +37,33 @@ typedef struct shared_case {
     int64_t w, h;
     double coverage, flipped; /* measured */
     gm_model model;           /* the model auto must choose */
+    double roughness;         /* measured: the final surface's (surface_roughness); the
+                                 camera's before its σ followed cos² θ (SPEC step 5): 0.83,
+                                 4.66, 4.14, 4.27, 5.09, 0.79, 2.33, 3.80, 24.6 */
 } shared_case;
 
 /* coverage: what the default measured (the camera model: the visible vertices' share) */
 static const shared_case cases[] = {
     {"constraints/face-200x200-k24.json", "meshes/face.off", "images/astronaut_200.png", 0, 0, 1.0,
-     0, GM_MODEL_CAMERA},
+     0, GM_MODEL_CAMERA, 0.50},
     {"constraints/igea_33k-256x256-k26.json", "meshes/igea_33k.obj", NULL, 256, 256, 0.420, 0,
-     GM_MODEL_CAMERA},
+     GM_MODEL_CAMERA, 1.25},
     {"constraints/igea_33k-512x512-k26.json", "meshes/igea_33k.obj", NULL, 512, 512, 0.420, 0,
-     GM_MODEL_CAMERA},
+     GM_MODEL_CAMERA, 0.97},
     {"constraints/igea_33k_noisy-512x512-k26.json", "meshes/igea_33k_noisy.ply", NULL, 512, 512,
-     0.383, 0, GM_MODEL_CAMERA},
+     0.383, 0, GM_MODEL_CAMERA, 1.06},
     {"constraints/nefertiti_200k-256x256-k24.json", "meshes/nefertiti_subdiv_200k.obj", NULL, 256,
-     256, 0.416, 0, GM_MODEL_CAMERA},
+     256, 0.416, 0, GM_MODEL_CAMERA, 2.02},
     {"constraints/eight-256x256-k26.json", "meshes/eight.off", NULL, 256, 256, 0.270, 0,
-     GM_MODEL_CAMERA},
+     GM_MODEL_CAMERA, 0.20},
     {"constraints/spot_quad-1024x1024-k20.json", "meshes/spot_quadrangulated.obj",
-     "images/spot_texture.png", 0, 0, 0.409, 0, GM_MODEL_CAMERA},
+     "images/spot_texture.png", 0, 0, 0.409, 0, GM_MODEL_CAMERA, 0.47},
     {"constraints/face_libigl-512x512-k24.json", "meshes/face_libigl.obj", NULL, 512, 512, 0.728, 0,
-     GM_MODEL_CAMERA},
+     GM_MODEL_CAMERA, 0.94},
     {"constraints/camelhead-512x512-k20.json", "meshes/camelhead.off", NULL, 512, 512, 0.468, 0,
-     GM_MODEL_CAMERA},
+     GM_MODEL_CAMERA, 8.64},
     {"constraints/igea_33k-astronaut_landmarks.json", "meshes/igea_33k.obj", "images/astronaut.png",
-     0, 0, 0.73, 0.0003, GM_MODEL_GEODESIC},
+     0, 0, 0.73, 0.0003, GM_MODEL_GEODESIC, 1.55},
 };
 
 typedef struct loaded {
@@ -146,6 +149,38 @@ static int cmp_d(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
     return (x > y) - (x < y);
+}
+
+/* How spiky the final surface is: the 99.9th percentile of |second difference| of the grid
+ * nodes along rows and columns, in median grid edges. A surface that follows a mesh seen
+ * edge-on or across an occlusion edge at full σ grows combs there (SPEC step 5). */
+static double surface_roughness(const double *s, int64_t w, int64_t h)
+{
+    size_t ne = (size_t)((w - 1) * h + w * (h - 1)), ns = (size_t)((w - 2) * h + w * (h - 2));
+    double *e = malloc(ne * sizeof *e), *d = malloc(ns * sizeof *d);
+    size_t a = 0, b = 0;
+    for (int64_t y = 0; y < h; y++)
+        for (int64_t x = 0; x < w; x++) {
+            const double *p = s + 3 * (y * w + x);
+            for (int dir = 0; dir < 2; dir++) {
+                int64_t st = dir ? w : 1, lim = dir ? y : x, n = dir ? h : w;
+                if (lim + 1 < n) {
+                    const double *q = p + 3 * st;
+                    e[a++] = hypot(hypot(q[0] - p[0], q[1] - p[1]), q[2] - p[2]);
+                }
+                if (lim + 2 < n) {
+                    const double *q = p + 3 * st, *r = p + 6 * st;
+                    double c[3] = {r[0] - 2 * q[0] + p[0], r[1] - 2 * q[1] + p[1],
+                                   r[2] - 2 * q[2] + p[2]};
+                    d[b++] = hypot(hypot(c[0], c[1]), c[2]);
+                }
+            }
+        }
+    qsort(e, a, sizeof *e, cmp_d);
+    qsort(d, b, sizeof *d, cmp_d);
+    double med = e[a / 2], r = d[(size_t)(0.999 * (double)(b - 1))] / med;
+    free(e), free(d);
+    return r;
 }
 
 /* The truth of a file whose pixels are a projection: the affine camera through its pins
@@ -331,6 +366,10 @@ static void test_every_shared_constraint_file_runs(void)
                           "conformal p95 %.3f, LSCM-front %.3f on the same triangles",
                           ours_front.conformal_p95, lscm_both.conformal_p95);
             }
+            double rough = surface_roughness(gm_result_surface(r), w, h);
+            fprintf(stderr, "%-46s surface roughness %.3f (measured %.3f), fit %.2e / %.2e\n", "",
+                    rough, sc->roughness, m->fit_mean, m->fit_p95);
+            CHECK_MSG(rough <= 1.25 * sc->roughness, "surface roughness %.3f", rough);
             CHECK(m->constraint_residual < 0.1);
             CHECK(isfinite(m->fit_mean) && m->fit_mean < 0.1);
             /* direct: refined to rounding; multigrid: stopped on a 0.001 px step, which leaves
