@@ -311,7 +311,7 @@ static gm_status geodesics_mesh(gmi_run *x, int *camera, gm_error *err)
  * long stretch of depth into a pixel or two, and one just beside an occlusion edge sits a
  * pixel away from the far layer, so anchoring them at full σ pulls the thin plate into
  * combs and spikes along every silhouette. Weighted by cos² θ the surface passes smoothly
- * by them: on spot (1024²) the grid's second differences p99.9 2.33 → 0.47 mean edges,
+ * by them: on spot (1024²) the grid's second differences p99.9 2.33 → 0.47 median edges,
  * camelhead 24.6 → 8.6, igea 512² 4.14 → 0.97, at fit_mean 8.5e-4 → 6.7e-3, 1.7e-3 →
  * 1.4e-2 and 8.0e-4 → 2.6e-3 of the diagonal (cos⁴ θ: 0.28, 7.3, 0.53 at 1.1e-2, 2.2e-2,
  * 4.9e-3, floor 0.01). The texture does not move: the camera's uv are its projections. */

@@ -156,8 +156,14 @@ static int cmp_d(const void *a, const void *b)
  * edge-on or across an occlusion edge at full σ grows combs there (SPEC step 5). */
 static double surface_roughness(const double *s, int64_t w, int64_t h)
 {
+    if (w < 3 || h < 3) /* no second difference along one of the axes */
+        return NAN;
     size_t ne = (size_t)((w - 1) * h + w * (h - 1)), ns = (size_t)((w - 2) * h + w * (h - 2));
     double *e = malloc(ne * sizeof *e), *d = malloc(ns * sizeof *d);
+    if (!e || !d) {
+        free(e), free(d);
+        return NAN;
+    }
     size_t a = 0, b = 0;
     for (int64_t y = 0; y < h; y++)
         for (int64_t x = 0; x < w; x++) {

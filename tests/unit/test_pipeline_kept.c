@@ -146,8 +146,9 @@ static void omega_only(gm_solver solver, int64_t size, gm_model model)
             CHECK(in->seconds[s] == 0.0);
         CHECK(in->seconds[GM_STAGE_DEFORM_FINAL] > 0 && in->seconds[GM_STAGE_UV] > 0);
         CHECK_EQ_INT(in->cache_misses, 0); /* no mesh field was even looked up */
-        CHECK_EQ_INT(in->uv_energy,
-                     model == GM_MODEL_GEODESIC ? GM_UV_SOLVE_ASAP : GM_UV_SOLVE_ARAP);
+        CHECK_EQ_INT(in->uv_energy, model == GM_MODEL_GEODESIC ? GM_UV_SOLVE_ASAP
+                                    : model == GM_MODEL_CAMERA ? GM_UV_SOLVE_NONE
+                                                               : GM_UV_SOLVE_ARAP);
         check_same_texture(kept, cold, c.mesh);
         /* the initial surface is the first run's, made on the same inputs */
         CHECK(same_doubles(gm_result_initial(kept), gm_result_initial(cold),
@@ -199,6 +200,13 @@ static void test_omega_only_direct(void)
 static void test_omega_only_geodesic(void)
 {
     omega_only(GM_SOLVER_DIRECT, 48, GM_MODEL_GEODESIC);
+}
+
+/* The camera model weighs each match by its facing (SPEC step 5): the restored camera must
+ * give the kept run the cold run's weights, so the same surface bit for bit. */
+static void test_omega_only_camera(void)
+{
+    omega_only(GM_SOLVER_DIRECT, 48, GM_MODEL_CAMERA);
 }
 
 static void test_omega_only_multigrid(void)
@@ -644,7 +652,7 @@ static void test_allocation_failures_restored(void)
 }
 
 GMT_MAIN(GMT_CASE(test_omega_only_direct), GMT_CASE(test_omega_only_multigrid),
-         GMT_CASE(test_omega_only_geodesic), GMT_CASE(test_changed_input_direct),
-         GMT_CASE(test_changed_input_multigrid), GMT_CASE(test_unrelated_previous_ignored),
-         GMT_CASE(test_allocation_failures_restored), GMT_CASE(test_texture_from_kept),
-         GMT_CASE(test_concurrent_writer))
+         GMT_CASE(test_omega_only_geodesic), GMT_CASE(test_omega_only_camera),
+         GMT_CASE(test_changed_input_direct), GMT_CASE(test_changed_input_multigrid),
+         GMT_CASE(test_unrelated_previous_ignored), GMT_CASE(test_allocation_failures_restored),
+         GMT_CASE(test_texture_from_kept), GMT_CASE(test_concurrent_writer))
