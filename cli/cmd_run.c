@@ -18,6 +18,7 @@ static const char usage[] =
     "                     direct below 64x64 pixels]\n"
     "  --omega W          weight of the user constraints in the final deformation [1]\n"
     "  --sigma W          weight of the matched vertices; 0 keeps the initial surface [1]\n"
+    "                     (camera model: times the cosine of each one's angle to the ray)\n"
     "  --threshold T      TH = T x bounding-box diagonal x k [0.01]\n"
     "  --mismatch-ratio LO,HI  window of constraint-pair distance ratios [0.8,1.25]\n"
     "  --geodesics fmm|heat    distance method on both surfaces [fmm]\n"

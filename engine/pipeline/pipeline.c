@@ -308,13 +308,17 @@ static gm_status geodesics_mesh(gmi_run *x, int *camera, gm_error *err)
 /* With the camera model, how squarely the camera sees vertex v: |cos θ| between its normal
  * (n, area-weighted, unnormalised) and the ray to the camera, at least GMI_FACING_FLOOR.
  * The final surface is one height field over the image; a vertex seen edge-on packs a
- * long stretch of depth into a pixel or two, and one just beside an occlusion edge sits a
- * pixel away from the far layer, so anchoring them at full σ pulls the thin plate into
- * combs and spikes along every silhouette. Weighted by cos² θ the surface passes smoothly
- * by them: on spot (1024²) the grid's second differences p99.9 2.33 → 0.47 median edges,
- * camelhead 24.6 → 8.6, igea 512² 4.14 → 0.97, at fit_mean 8.5e-4 → 6.7e-3, 1.7e-3 →
- * 1.4e-2 and 8.0e-4 → 2.6e-3 of the diagonal (cos⁴ θ: 0.28, 7.3, 0.53 at 1.1e-2, 2.2e-2,
- * 4.9e-3, floor 0.01). The texture does not move: the camera's uv are its projections. */
+ * long stretch of depth into a pixel or two, so anchoring it at full σ pulls the thin
+ * plate into combs and spikes along every silhouette. An anchor weighing σ·cos θ (a row
+ * weight: σ² cos² θ in the normal equations) lets the surface pass smoothly by them.
+ * Measured, the grid's second differences p99.9 in median edges / fit_mean (of the
+ * diagonal), full σ → cos θ → cos² θ: spot 1024² 2.33 / 8.5e-4 → 0.80 / 3.9e-3 → 0.47 /
+ * 6.7e-3, camelhead 24.6 / 1.7e-3 → 11.3 / 7.3e-3 → 8.6 / 1.4e-2, igea 512² 4.14 / 8.0e-4
+ * → 1.69 / 1.5e-3 → 0.97 / 2.6e-3, eight from +z (test_pipeline_closed) fit 6.3e-3 →
+ * 3.4e-2 → 5.4e-2 (29 % of its matched vertices are seen within 6° of edge-on).
+ * cos θ: the previews lose their combs at half cos² θ's cost in fit. What it does not see
+ * is an occlusion edge between two layers that both face the camera (camelhead's muzzle
+ * over its head). The texture does not move: the camera's uv are its projections. */
 #define GMI_FACING_FLOOR 0.02
 static double camera_facing(const gm_camera *c, const double *p, const double *n)
 {
@@ -329,7 +333,7 @@ static double camera_facing(const gm_camera *c, const double *p, const double *n
 }
 
 /* The final surface (SPEC step 5): the constraints in use (ω) and every vertex with a
- * match (σ; with the camera model σ·cos² θ, see camera_facing) at its final texture
+ * match (σ; with the camera model σ·cos θ, see camera_facing) at its final texture
  * position, so that the surface passes where the texture puts each vertex. */
 static gm_status deform_final(gmi_run *x, gm_error *err)
 {
@@ -377,7 +381,7 @@ static gm_status deform_final(gmi_run *x, gm_error *err)
         double w = job->params.sigma;
         if (normal) {
             double f = camera_facing(&x->camera, p, normal + 3 * v);
-            w *= f * f;
+            w *= f;
         }
         a[m++] = (gm_grid_anchor){px[0], px[1], {p[0], p[1], p[2]}, w};
     }

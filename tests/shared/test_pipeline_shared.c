@@ -37,33 +37,34 @@ typedef struct shared_case {
     int64_t w, h;
     double coverage, flipped; /* measured */
     gm_model model;           /* the model auto must choose */
-    double roughness;         /* measured: the final surface's (surface_roughness); the
-                                 camera's before its σ followed cos² θ (SPEC step 5): 0.83,
-                                 4.66, 4.14, 4.27, 5.09, 0.79, 2.33, 3.80, 24.6 */
+    double roughness, fit;    /* measured: the final surface's surface_roughness and
+                                 fit_mean; the camera's before its σ followed cos θ (SPEC
+                                 step 5): 0.83, 4.60, 4.13, 4.26, 5.08, 0.79, 2.33, 3.80,
+                                 24.4 and 1.4e-4..1.7e-3 */
 } shared_case;
 
 /* coverage: what the default measured (the camera model: the visible vertices' share) */
 static const shared_case cases[] = {
     {"constraints/face-200x200-k24.json", "meshes/face.off", "images/astronaut_200.png", 0, 0, 1.0,
-     0, GM_MODEL_CAMERA, 0.50},
+     0, GM_MODEL_CAMERA, 0.66, 0.000384},
     {"constraints/igea_33k-256x256-k26.json", "meshes/igea_33k.obj", NULL, 256, 256, 0.420, 0,
-     GM_MODEL_CAMERA, 1.25},
+     GM_MODEL_CAMERA, 2.02, 0.00199},
     {"constraints/igea_33k-512x512-k26.json", "meshes/igea_33k.obj", NULL, 512, 512, 0.420, 0,
-     GM_MODEL_CAMERA, 0.97},
+     GM_MODEL_CAMERA, 1.69, 0.00148},
     {"constraints/igea_33k_noisy-512x512-k26.json", "meshes/igea_33k_noisy.ply", NULL, 512, 512,
-     0.383, 0, GM_MODEL_CAMERA, 1.06},
+     0.383, 0, GM_MODEL_CAMERA, 1.65, 0.00164},
     {"constraints/nefertiti_200k-256x256-k24.json", "meshes/nefertiti_subdiv_200k.obj", NULL, 256,
-     256, 0.416, 0, GM_MODEL_CAMERA, 2.02},
+     256, 0.416, 0, GM_MODEL_CAMERA, 2.73, 0.00115},
     {"constraints/eight-256x256-k26.json", "meshes/eight.off", NULL, 256, 256, 0.270, 0,
-     GM_MODEL_CAMERA, 0.20},
+     GM_MODEL_CAMERA, 0.25, 0.00101},
     {"constraints/spot_quad-1024x1024-k20.json", "meshes/spot_quadrangulated.obj",
-     "images/spot_texture.png", 0, 0, 0.409, 0, GM_MODEL_CAMERA, 0.47},
+     "images/spot_texture.png", 0, 0, 0.409, 0, GM_MODEL_CAMERA, 0.80, 0.00392},
     {"constraints/face_libigl-512x512-k24.json", "meshes/face_libigl.obj", NULL, 512, 512, 0.728, 0,
-     GM_MODEL_CAMERA, 0.94},
+     GM_MODEL_CAMERA, 1.55, 0.00122},
     {"constraints/camelhead-512x512-k20.json", "meshes/camelhead.off", NULL, 512, 512, 0.468, 0,
-     GM_MODEL_CAMERA, 8.64},
+     GM_MODEL_CAMERA, 11.34, 0.00733},
     {"constraints/igea_33k-astronaut_landmarks.json", "meshes/igea_33k.obj", "images/astronaut.png",
-     0, 0, 0.73, 0.0003, GM_MODEL_GEODESIC, 1.55},
+     0, 0, 0.73, 0.0003, GM_MODEL_GEODESIC, 1.55, 0.000108},
 };
 
 typedef struct loaded {
@@ -373,9 +374,13 @@ static void test_every_shared_constraint_file_runs(void)
                           ours_front.conformal_p95, lscm_both.conformal_p95);
             }
             double rough = surface_roughness(gm_result_surface(r), w, h);
-            fprintf(stderr, "%-46s surface roughness %.3f (measured %.3f), fit %.2e / %.2e\n", "",
-                    rough, sc->roughness, m->fit_mean, m->fit_p95);
+            fprintf(stderr,
+                    "%-46s surface roughness %.3f (measured %.3f), fit %.2e (measured %.2e) / "
+                    "%.2e\n",
+                    "", rough, sc->roughness, m->fit_mean, sc->fit, m->fit_p95);
             CHECK_MSG(rough <= 1.25 * sc->roughness, "surface roughness %.3f", rough);
+            /* and the surface still follows its anchors (a lost σ would be smooth too) */
+            CHECK_MSG(m->fit_mean <= 1.25 * sc->fit, "fit_mean %.3g", m->fit_mean);
             CHECK(m->constraint_residual < 0.1);
             CHECK(isfinite(m->fit_mean) && m->fit_mean < 0.1);
             /* direct: refined to rounding; multigrid: stopped on a 0.001 px step, which leaves
