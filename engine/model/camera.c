@@ -61,6 +61,23 @@ void gm_camera_project(const gm_camera *c, const double xyz[3], double px[2], do
     }
 }
 
+void gm_camera_ray(const gm_camera *c, const double xyz[3], double d[3])
+{
+    for (int a = 0; a < 3; a++)
+        d[a] = c->perspective ? c->centre[a] - xyz[a] : c->view[a];
+}
+
+double gm_camera_facing(const gm_camera *c, const double xyz[3], const double n[3])
+{
+    double d[3];
+    gm_camera_ray(c, xyz, d);
+    double ln = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    double ld = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (!(ln > 0 && ld > 0))
+        return 1.0;
+    return fabs(n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) / (ln * ld);
+}
+
 static void cross(const double a[3], const double b[3], double out[3])
 {
     out[0] = a[1] * b[2] - a[2] * b[1];

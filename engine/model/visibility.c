@@ -180,14 +180,10 @@ static int unoccluded(const view *vw, size_t v)
 /* Facing the camera, with the winding convention the orientation chose. */
 static int facing(const view *vw, const double *n, const double *x)
 {
-    const gm_camera *c = vw->cam;
-    double d;
-    if (c->perspective)
-        d = n[0] * (c->centre[0] - x[0]) + n[1] * (c->centre[1] - x[1]) +
-            n[2] * (c->centre[2] - x[2]);
-    else
-        d = n[0] * c->view[0] + n[1] * c->view[1] + n[2] * c->view[2];
-    return c->normals_inward ? d < 0 : d > 0;
+    double r[3];
+    gm_camera_ray(vw->cam, x, r);
+    double d = n[0] * r[0] + n[1] * r[1] + n[2] * r[2];
+    return vw->cam->normals_inward ? d < 0 : d > 0;
 }
 
 gm_status gm_camera_visibility(const gm_mesh *mesh, const gm_camera *cam, int64_t width,

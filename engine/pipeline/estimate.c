@@ -36,9 +36,9 @@
  * after the mesh geodesics, so its figure is the geodesic path's (the image fields, the
  * matching and the uv solve), which bounds the camera's (no image fields, no uv solve,
  * a visibility pass of 48 bytes per vertex) and the isometric model's (flat fields of the
- * same size, no geodesic state). The robust uv solve (params.uv_solve arap, asap, auto) factors a
- * Laplacian over the mesh after the image fields are freed (uv_solve_term; measured 760
- * bytes per vertex on nefertiti 200K).
+ * same size, no geodesic state). The robust uv solve (params.uv_solve other than none)
+ * factors a Laplacian over the mesh after the image fields are freed (uv_solve_term;
+ * measured 760 bytes per vertex on nefertiti 200K).
  */
 #include <math.h>
 #include <string.h>
@@ -181,9 +181,9 @@ static double image_nodes(const gm_params *p, double n)
     return step > 1 ? ceil(n / (step * step)) + 2.0 * sqrt(n) / step + 1.0 : n;
 }
 
-/* The robust uv solve over the matches (uv_solve.c, params.uv_solve other than none): its Laplacian
- * over the mesh factored by CHOLMOD (V·log V, as the harmonic fill's), per-triangle local
- * rotations and per-vertex targets, weights and unknowns. */
+/* The robust uv solve over the matches (uv_solve.c, params.uv_solve other than none): its
+ * Laplacian over the mesh factored by CHOLMOD (V·log V, as the harmonic fill's),
+ * per-triangle local rotations and per-vertex targets, weights and unknowns. */
 static double uv_solve_term(double v, double t)
 {
     return v * (300.0 + 30.0 * log2_at_least(v, 2.0)) + 120.0 * t;

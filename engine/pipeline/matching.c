@@ -326,11 +326,12 @@ gm_status gmi_run_matching(gmi_run *x, gm_error *err)
     x->has_data = gmi_malloc_array(nv1, 1);
     if (!x->r->pixels || !x->r->uvpx || !x->has_data)
         return gmi_error_nomem(err, "matching");
+    const gm_uv_solve_mode energy = x->r->info.uv_energy = uv_energy(x);
     if (x->model == GM_MODEL_CAMERA) {
         st = match_camera(x, err);
     } else {
         st = match_fields(x, err);
-        if (st == GM_OK && uv_energy(x) != GM_UV_SOLVE_NONE)
+        if (st == GM_OK && energy != GM_UV_SOLVE_NONE)
             drop_border(x); /* the paper's path keeps them */
     }
     gmi_free(x->fs); /* the largest array of a run: gone before the final solve */
@@ -346,9 +347,8 @@ gm_status gmi_run_matching(gmi_run *x, gm_error *err)
         x->r->info.matched = n - (int64_t)x->k;
         x->r->info.unmatched = x->r->info.candidates - x->r->info.matched;
     }
-    x->r->info.uv_energy = uv_energy(x);
-    if (x->r->info.uv_energy != GM_UV_SOLVE_NONE)
-        st = solve_uv(x, x->r->info.uv_energy, err);
+    if (energy != GM_UV_SOLVE_NONE)
+        st = solve_uv(x, energy, err);
     else
         memcpy(x->r->uvpx, x->r->pixels, 2 * x->nv * sizeof(double));
     if (st != GM_OK)

@@ -305,8 +305,8 @@ static gm_status geodesics_mesh(gmi_run *x, int *camera, gm_error *err)
     return gmi_stage_end(x, GM_STAGE_GEODESICS_MESH, &tk, t0);
 }
 
-/* With the camera model, how squarely the camera sees vertex v: |cos θ| between its normal
- * (n, area-weighted, unnormalised) and the ray to the camera, at least GMI_FACING_FLOOR.
+/* With the camera model, a matched vertex's σ is multiplied by how squarely the camera sees
+ * it (gm_camera_facing of its area-weighted normal), at least GMI_FACING_FLOOR.
  * The final surface is one height field over the image; a vertex seen edge-on packs a
  * long stretch of depth into a pixel or two, so anchoring it at full σ pulls the thin
  * plate into combs and spikes along every silhouette. An anchor weighing σ·cos θ (a row
@@ -320,20 +320,9 @@ static gm_status geodesics_mesh(gmi_run *x, int *camera, gm_error *err)
  * is an occlusion edge between two layers that both face the camera (camelhead's muzzle
  * over its head). The texture does not move: the camera's uv are its projections. */
 #define GMI_FACING_FLOOR 0.02
-static double camera_facing(const gm_camera *c, const double *p, const double *n)
-{
-    double d[3];
-    for (int a = 0; a < 3; a++)
-        d[a] = c->perspective ? c->centre[a] - p[a] : c->view[a];
-    double ln = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    double ld = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    if (!(ln > 0 && ld > 0))
-        return 1.0;
-    return fmax(fabs(n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) / (ln * ld), GMI_FACING_FLOOR);
-}
 
 /* The final surface (SPEC step 5): the constraints in use (ω) and every vertex with a
- * match (σ; with the camera model σ·cos θ, see camera_facing) at its final texture
+ * match (σ; with the camera model σ·cos θ, see GMI_FACING_FLOOR) at its final texture
  * position, so that the surface passes where the texture puts each vertex. */
 static gm_status deform_final(gmi_run *x, gm_error *err)
 {
@@ -379,10 +368,8 @@ static gm_status deform_final(gmi_run *x, gm_error *err)
             continue;
         const double *p = pos + 3 * v;
         double w = job->params.sigma;
-        if (normal) {
-            double f = camera_facing(&x->camera, p, normal + 3 * v);
-            w *= f;
-        }
+        if (normal)
+            w *= fmax(gm_camera_facing(&x->camera, p, normal + 3 * v), GMI_FACING_FLOOR);
         a[m++] = (gm_grid_anchor){px[0], px[1], {p[0], p[1], p[2]}, w};
     }
     gmi_free(is_constraint), gmi_free(normal);

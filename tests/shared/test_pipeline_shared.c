@@ -238,35 +238,24 @@ static int projection_truth(const loaded *l, const double *px, const uint8_t *tr
     return 0;
 }
 
-/* Pinned LSCM over the triangles a map covers (those of edge-connected parts with two pins
- * or more: LSCM cannot place the others), the least conformal energy there: its conformal
- * figures, and in *ours those of the map px over exactly the same triangles. NaN when it
- * cannot be solved. */
+/* Pinned LSCM over the triangles a map covers (gmt_lscm_placeable: those it can place), the
+ * least conformal energy there: its conformal figures, and in *ours those of the map px over
+ * exactly the same triangles. NaN when it cannot be solved. */
 static gmt_uv_stats lscm_over(const gm_mesh *mesh, const uint8_t *tri, const gm_constraint *pins,
                               size_t np, const double *px, gmt_uv_stats *ours)
 {
     gmt_uv_stats out = {0, NAN, NAN, NAN, NAN};
     *ours = out;
     size_t nv = gm_mesh_vertex_count(mesh), nt = gm_mesh_triangle_count(mesh);
-    uint32_t *comp = malloc((nt ? nt : 1) * sizeof *comp);
-    uint8_t *pinned = calloc(nv ? nv : 1, 1), *mask = malloc(nt ? nt : 1);
+    uint8_t *mask = malloc(nt ? nt : 1);
     double *uv = malloc(2 * (nv ? nv : 1) * sizeof *uv);
-    size_t nc = comp ? gmt_edge_components(mesh, tri, comp) : SIZE_MAX;
-    size_t *npin = nc != SIZE_MAX ? calloc(nc ? nc : 1, sizeof *npin) : NULL;
-    if (pinned && mask && uv && npin) {
-        for (size_t q = 0; q < np; q++)
-            pinned[pins[q].vertex] = 1;
-        gm_error e;
-        if (gmt_component_pins(mesh, comp, nc, pinned, npin) == 0) {
-            for (size_t t = 0; t < nt; t++)
-                mask[t] = tri[t] && npin[comp[t]] >= 2;
-            if (gmt_lscm(mesh, mask, pins, np, GMT_LSCM_AUTO, uv, NULL, &e) == GM_OK) {
-                out = gmt_uv_stats_of(mesh, mask, uv);
-                *ours = gmt_uv_stats_of(mesh, mask, px);
-            }
-        }
+    gm_error e;
+    if (mask && uv && gmt_lscm_placeable(mesh, tri, pins, np, mask) != SIZE_MAX &&
+        gmt_lscm(mesh, mask, pins, np, GMT_LSCM_AUTO, uv, NULL, &e) == GM_OK) {
+        out = gmt_uv_stats_of(mesh, mask, uv);
+        *ours = gmt_uv_stats_of(mesh, mask, px);
     }
-    free(comp), free(pinned), free(mask), free(uv), free(npin);
+    free(mask), free(uv);
     return out;
 }
 

@@ -253,6 +253,28 @@ int gmt_component_pins(const gm_mesh *mesh, const uint32_t *comp, size_t nc, con
     return 0;
 }
 
+size_t gmt_lscm_placeable(const gm_mesh *mesh, const uint8_t *mask, const gm_constraint *pins,
+                          size_t k, uint8_t *out)
+{
+    size_t nv = gm_mesh_vertex_count(mesh), nt = gm_mesh_triangle_count(mesh), got = SIZE_MAX;
+    uint32_t *comp = malloc((nt ? nt : 1) * sizeof *comp);
+    uint8_t *pinned = calloc(nv ? nv : 1, 1);
+    size_t nc = comp ? gmt_edge_components(mesh, mask, comp) : SIZE_MAX;
+    size_t *npin = nc != SIZE_MAX ? calloc(nc ? nc : 1, sizeof *npin) : NULL;
+    if (pinned && npin) {
+        for (size_t q = 0; q < k; q++)
+            if (pins[q].vertex >= 0 && (size_t)pins[q].vertex < nv)
+                pinned[pins[q].vertex] = 1;
+        if (gmt_component_pins(mesh, comp, nc, pinned, npin) == 0) {
+            got = 0;
+            for (size_t t = 0; t < nt; t++)
+                got += out[t] = comp[t] != UINT32_MAX && npin[comp[t]] >= 2;
+        }
+    }
+    free(comp), free(pinned), free(npin);
+    return got;
+}
+
 /* Every edge-connected component needs two pinned vertices, or the map is free to rotate and
  * scale about the one it has: the guard runs before any factorisation. */
 static gm_status check_components(const lscm_problem *pb, size_t *ncomp, gm_error *err)

@@ -76,6 +76,12 @@ size_t gmt_edge_components(const gm_mesh *mesh, const uint8_t *tri_mask, uint32_
 int gmt_component_pins(const gm_mesh *mesh, const uint32_t *comp, size_t nc, const uint8_t *pinned,
                        size_t *npin);
 
+/* The part of the masked triangles (NULL: all) gmt_lscm can place: those of edge-connected
+ * components with two pinned vertices or more, written to out (one byte per triangle).
+ * Returns their count, or SIZE_MAX when out of memory. */
+size_t gmt_lscm_placeable(const gm_mesh *mesh, const uint8_t *mask, const gm_constraint *pins,
+                          size_t k, uint8_t *out);
+
 /* An affine camera fitted to pins by least squares: pixel ≈ m[·][0..2]·X + m[·][3]. With
  * coplanar pins the minimal-norm fit is taken (its rows lie in the pins' plane). view is the
  * unit cross product of the two rows, signed so that the pins' vertex normals face it (a

@@ -82,21 +82,25 @@ typedef struct outcome {
 /* What a case changes from the mode's defaults (0: keep it). */
 typedef struct knobs {
     double range, data_weight;
-    int converged; /* iterate to a 1e-7 px move instead of the production budget */
+    int converged; /* iterate to a 1e-9 px move instead of the production budget */
+    int no_data;   /* the pins alone: every target's weight 0 */
 } knobs;
 
+static const int64_t pins[5] = {(N * N) / 2, 0, N - 1, N *(N - 1), N *N - 1};
+
 /* Targets from f at every vertex; pinned: the centre and, npins 5, the four corners, npins
- * 2, the corner at the origin. */
-static outcome solve(const gm_mesh *m, map_fn f, gm_uv_solve_mode mode, knobs kn, int npins)
+ * 2, the corner at the origin. The uv solved go to uv_out when not NULL. */
+static outcome solve(const gm_mesh *m, map_fn f, gm_uv_solve_mode mode, knobs kn, int npins,
+                     double *uv_out)
 {
     size_t nv = N * N;
-    double target[2 * N * N], weight[N * N], out[2 * N * N], pin_px[10];
+    double target[2 * N * N], weight[N * N], pin_px[10], buf[2 * N * N];
+    double *out = uv_out ? uv_out : buf;
     uint8_t region[N * N];
-    int64_t pins[5] = {(N * N) / 2, 0, N - 1, N * (N - 1), N * N - 1};
     const double *pos = gm_mesh_positions(m);
     for (size_t v = 0; v < nv; v++) {
         f(pos[3 * v], pos[3 * v + 1], &target[2 * v], &target[2 * v + 1]);
-        weight[v] = 1, region[v] = 1;
+        weight[v] = kn.no_data ? 0 : 1, region[v] = 1;
     }
     for (int c = 0; c < npins; c++)
         pin_px[2 * c] = target[2 * pins[c]], pin_px[2 * c + 1] = target[2 * pins[c] + 1];
@@ -107,7 +111,7 @@ static outcome solve(const gm_mesh *m, map_fn f, gm_uv_solve_mode mode, knobs kn
     if (kn.data_weight > 0)
         p.data_weight = kn.data_weight;
     if (kn.converged)
-        p.iterations = 20000, p.tolerance = 1e-7;
+        p.iterations = 20000, p.tolerance = 1e-9;
     outcome o = {0, 0, INFINITY, 0, {0}};
     gm_error e;
     CHECK_OK(
@@ -139,8 +143,8 @@ static void test_rigid_map_both_energies(void)
     gm_mesh *m = sheet();
     if (!m)
         return;
-    outcome a = solve(m, rigid, GM_UV_SOLVE_ARAP, (knobs){0}, 5),
-            s = solve(m, rigid, GM_UV_SOLVE_ASAP, (knobs){0}, 5);
+    outcome a = solve(m, rigid, GM_UV_SOLVE_ARAP, (knobs){0}, 5, NULL),
+            s = solve(m, rigid, GM_UV_SOLVE_ASAP, (knobs){0}, 5, NULL);
     fprintf(stderr, "rigid targets: arap max %.2e px, asap max %.2e px\n", a.max, s.max);
     CHECK_MSG(a.max < 1e-6, "arap %.3g px from a rigid map", a.max);
     CHECK_MSG(s.max < 1e-6, "asap %.3g px from a rigid map", s.max);
@@ -156,8 +160,8 @@ static void test_conformal_map_needs_similarity(void)
     gm_mesh *m = sheet();
     if (!m)
         return;
-    outcome a = solve(m, exp_z, GM_UV_SOLVE_ARAP, (knobs){0}, 5),
-            s = solve(m, exp_z, GM_UV_SOLVE_ASAP, (knobs){0}, 5);
+    outcome a = solve(m, exp_z, GM_UV_SOLVE_ARAP, (knobs){0}, 5, NULL),
+            s = solve(m, exp_z, GM_UV_SOLVE_ASAP, (knobs){0}, 5, NULL);
     fprintf(stderr,
             "e^z targets: arap mean %.3f max %.3f px (scales %.0f..%.0f), asap mean %.3f max "
             "%.3f px (scales %.0f..%.0f); global scale %.1f\n",
@@ -174,8 +178,8 @@ static void test_scale_range_clamps(void)
     gm_mesh *m = sheet();
     if (!m)
         return;
-    outcome c = solve(m, exp_2z, GM_UV_SOLVE_ASAP, (knobs){2, 0.01, 1}, 2),
-            u = solve(m, exp_2z, GM_UV_SOLVE_ASAP, (knobs){100, 0.01, 1}, 2);
+    outcome c = solve(m, exp_2z, GM_UV_SOLVE_ASAP, (knobs){2, 0.01, 1, 0}, 2, NULL),
+            u = solve(m, exp_2z, GM_UV_SOLVE_ASAP, (knobs){100, 0.01, 1, 0}, 2, NULL);
     fprintf(stderr,
             "e^2z targets: range 2 scales %.0f..%.0f (x%.2f, global %.1f), mean %.2f px; range "
             "100 scales %.0f..%.0f (x%.2f), mean %.3f px\n",
@@ -194,29 +198,19 @@ static void test_unclamped_is_pinned_lscm(void)
     gm_mesh *m = sheet();
     if (!m)
         return;
-    static double target[2 * N * N], weight[N * N], out[2 * N * N], lscm[2 * N * N];
-    static uint8_t region[N * N];
-    int64_t pins[5] = {(N * N) / 2, 0, N - 1, N * (N - 1), N * N - 1};
-    double pin_px[10];
-    gm_constraint pc[5];
+    static double out[2 * N * N], lscm[2 * N * N];
     const double *pos = gm_mesh_positions(m);
     map_fn fs[2] = {exp_z, exp_z_mirrored};
     for (int f = 0; f < 2; f++) {
-        for (size_t v = 0; v < N * N; v++) {
-            fs[f](pos[3 * v], pos[3 * v + 1], &target[2 * v], &target[2 * v + 1]);
-            weight[v] = 0, region[v] = 1; /* no data: the pins alone, as LSCM's */
-        }
+        /* no data: the pins alone, as LSCM's */
+        outcome o = solve(m, fs[f], GM_UV_SOLVE_ASAP, (knobs){1e9, 0, 1, 1}, 5, out);
+        gm_constraint pc[5];
         for (int c = 0; c < 5; c++) {
-            pin_px[2 * c] = target[2 * pins[c]], pin_px[2 * c + 1] = target[2 * pins[c] + 1];
-            pc[c].vertex = pins[c], pc[c].x = pin_px[2 * c], pc[c].y = pin_px[2 * c + 1];
+            pc[c].vertex = pins[c];
+            fs[f](pos[3 * pins[c]], pos[3 * pins[c] + 1], &pc[c].x, &pc[c].y);
         }
-        gm_uv_solve_params p;
-        gm_uv_solve_params_init(&p, GM_UV_SOLVE_ASAP);
-        p.scale_range = 1e9, p.iterations = 5000, p.tolerance = 1e-9; /* converged */
-        gm_uv_solve_stats st;
         gmt_lscm_info li;
         gm_error e;
-        CHECK_OK(gm_uv_solve(m, target, weight, region, pins, pin_px, 5, &p, out, &st, &e), &e);
         CHECK_OK(gmt_lscm(m, NULL, pc, 5, GMT_LSCM_AUTO, lscm, &li, &e), &e);
         double d = 0;
         for (size_t v = 0; v < N * N; v++)
@@ -224,10 +218,10 @@ static void test_unclamped_is_pinned_lscm(void)
         fprintf(stderr,
                 "%s: unclamped asap (%d iterations, mirrored %d) vs pinned LSCM (parity %d): "
                 "max %.2e px\n",
-                f ? "e^z mirrored" : "e^z", st.iterations, st.mirrored, li.parity, d);
-        CHECK_EQ_INT(st.mirrored, f);
+                f ? "e^z mirrored" : "e^z", o.st.iterations, o.st.mirrored, li.parity, d);
+        CHECK_EQ_INT(o.st.mirrored, f);
         CHECK_EQ_INT(li.parity, f ? -1 : 1);
-        CHECK(st.iterations < p.iterations);
+        CHECK(o.st.converged);
         CHECK_MSG(d < 1e-5, "unclamped asap %.3g px from pinned LSCM", d);
     }
     gm_mesh_free(m);
@@ -238,8 +232,8 @@ static void test_mirrored_map_as_well_as_direct(void)
     gm_mesh *m = sheet();
     if (!m)
         return;
-    outcome d = solve(m, exp_z, GM_UV_SOLVE_ASAP, (knobs){0}, 5),
-            r = solve(m, exp_z_mirrored, GM_UV_SOLVE_ASAP, (knobs){0}, 5);
+    outcome d = solve(m, exp_z, GM_UV_SOLVE_ASAP, (knobs){0}, 5, NULL),
+            r = solve(m, exp_z_mirrored, GM_UV_SOLVE_ASAP, (knobs){0}, 5, NULL);
     fprintf(stderr, "e^z asap mean %.4f max %.4f px; mirrored mean %.4f max %.4f px\n", d.mean,
             d.max, r.mean, r.max);
     CHECK_EQ_INT(r.st.mirrored, 1);

@@ -85,6 +85,14 @@ gm_status gm_camera_fit_pairs(const double *xyz, const double *px, size_t k, int
 /* Project a point; *depth (optional) grows away from the camera. */
 void gm_camera_project(const gm_camera *c, const double xyz[3], double px[2], double *depth);
 
+/* The direction from xyz towards the camera, not normalised: `view` for an affine camera,
+ * centre − xyz for a perspective one. */
+void gm_camera_ray(const gm_camera *c, const double xyz[3], double d[3]);
+
+/* How squarely the camera sees a surface at xyz with normal n (any length, either side):
+ * |cos| of the angle between n and the ray; 1 when n or the ray is zero. */
+double gm_camera_facing(const gm_camera *c, const double xyz[3], const double n[3]);
+
 /*
  * Per-vertex and per-triangle visibility of the mesh in the camera over a width × height
  * image, by a depth buffer of the mesh's triangles at the image's resolution:
